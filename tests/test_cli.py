@@ -112,6 +112,21 @@ def test_unbuilt_capability_says_so(tmp_path: Path):
     assert "not implemented yet" in proc.stderr and "Traceback" not in proc.stderr
 
 
+def test_refusal_found_by_the_analysis_leaves_no_folder(tmp_path: Path, monkeypatch, capsys):
+    """A combination the analysis itself refuses (NotImplementedError after the build): exit 3
+    and the output folder the run would have made is not left behind, empty."""
+    from fetrack.run import analysis
+
+    def refuse(*args, **kwargs):  # type: ignore[no-untyped-def]
+        raise NotImplementedError("this combination is not built")
+
+    monkeypatch.setattr(analysis, "simulate", refuse)
+    out = tmp_path / "never"
+    assert cli.main(["run", str(MOVING), "--out", str(out), "--quiet"]) == cli.EXIT_NOT_IMPLEMENTED
+    assert "not implemented yet: this combination" in capsys.readouterr().err
+    assert not out.exists()
+
+
 def test_interrupted_run_keeps_what_it_computed(tmp_path: Path, monkeypatch):
     """Ctrl-C in the time loop: the probes up to the last finished step are written and the
     summary says where the run stopped."""

@@ -240,9 +240,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         _refuse_output_folder(out, field, str(err))
     try:
         return _run_into(args, case, model, out, stages, before)
-    except CaseError:
-        # an input error found by the analysis itself (a time step above the bound): the
-        # run wrote nothing, so the folder it made goes too
+    except (CaseError, NotImplementedError):
+        # an input error found by the analysis itself (a time step above the bound), or a
+        # combination the analysis refuses: the run wrote nothing, so the folder it made goes
         if created and out.is_dir() and not any(out.iterdir()):
             out.rmdir()
         raise
