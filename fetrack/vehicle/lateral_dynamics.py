@@ -78,6 +78,9 @@ class RigidTrackCar:
         μ, or ``None`` for Kalker's linear law without saturation.
     gravity
         m/s².
+    external
+        ``(35,)`` a constant external force on the car (e.g. a cross-wind on the carbody's
+        ``y``), N and N·m, or ``None``.
     """
 
     car: LateralCar
@@ -87,6 +90,7 @@ class RigidTrackCar:
     track_roll: float = 0.0
     friction: float | None = 0.3
     gravity: float = GRAVITY
+    external: FloatArray | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.speed) and self.speed > 0.0):
@@ -97,13 +101,15 @@ class RigidTrackCar:
         return replace(self, speed=float(speed))
 
     def body_forces(self) -> FloatArray:
-        """``(35,)`` gravity and centrifugal forces in the track frame, N."""
+        """``(35,)`` gravity, centrifugal and external forces in the track frame, N."""
         m = self.car.mass_diagonal
         c, s = math.cos(self.track_roll), math.sin(self.track_roll)
         v2k = self.speed**2 * self.curvature
         f = np.zeros(N_DOF)
         f[0::5] = m[0::5] * (-self.gravity * s - v2k * c)
         f[Z::5] = m[Z::5] * (-self.gravity * c + v2k * s)
+        if self.external is not None:
+            f += self.external
         return f
 
     def contact(self, q: FloatArray, qd: FloatArray) -> WheelRailForces:

@@ -192,6 +192,8 @@ def wheel_rail_forces(
     speed: float,
     curvature: float = 0.0,
     friction: float | None = 0.3,
+    rail: FloatArray | None = None,
+    rail_rate: FloatArray | None = None,
 ) -> WheelRailForces:
     """Contact forces of wheelsets on rigid rails (module docstring).
 
@@ -208,19 +210,28 @@ def wheel_rail_forces(
         ``κ`` of the track, 1/m (+ turning left).
     friction
         μ of the Shen–Hedrick–Elkins saturation, or ``None`` for Kalker's linear law.
+    rail, rail_rate
+        ``(m, 2, 2)`` the lateral and vertical displacement (m) of each wheel's rail head
+        (left, right) and their rates (m/s), or ``None`` for rigid rails. The wheelset's shift
+        relative to the mean of its two rails enters the table; each wheel's approach and
+        creepages are measured from its own rail.
     """
     y, z, roll, yaw = q[:, 0], q[:, 1], q[:, 2], q[:, 4]
     vy, vz, vroll, vspin, vyaw = v[:, 0], v[:, 1], v[:, 2], v[:, 3], v[:, 4]
-    roll0, z0, eta, r, delta = table.lookup(y)
+    m = q.shape[0]
+    head = np.zeros((m, 2, 2)) if rail is None else rail
+    head_v = np.zeros((m, 2, 2)) if rail_rate is None else rail_rate
+    roll0, z0, eta, r, delta = table.lookup(y - head[:, :, 0].mean(axis=1))
     cd, sd = np.cos(delta), np.sin(delta)
-    lift = (z - z0)[:, None] + eta * (roll - roll0)[:, None]
+    lift = (z - z0)[:, None] + eta * (roll - roll0)[:, None] - head[:, :, 1]
     approach = np.maximum(-lift * cd, 0.0)
     normal = table.hertz * approach**1.5
     vv = float(speed)
     path = vv * (1.0 - curvature * (y[:, None] + eta))
     xi_x = (path - eta * vyaw[:, None] - (vv / table.nominal_radius + vspin[:, None]) * r) / vv
-    lat = (vy[:, None] + r * vroll[:, None] - vv * yaw[:, None]) * cd
-    xi_y = (lat + (vz[:, None] + eta * vroll[:, None]) * SIDES * sd) / vv
+    lat = (vy[:, None] - head_v[:, :, 0] + r * vroll[:, None] - vv * yaw[:, None]) * cd
+    vert = vz[:, None] - head_v[:, :, 1] + eta * vroll[:, None]
+    xi_y = (lat + vert * SIDES * sd) / vv
     scale = (normal / table.reference_load) ** (2.0 / 3.0)
     fx = -table.f11 * scale * xi_x
     ft = -table.f22 * scale * xi_y
