@@ -13,6 +13,7 @@ References (independent of the coupling code):
 from __future__ import annotations
 
 import functools
+import json
 import math
 from dataclasses import replace
 
@@ -25,6 +26,7 @@ from fetrack.analytical.rail_supports import torsional_foundation_rotation
 from fetrack.case import Case
 from fetrack.materials import RAIL_SECTIONS
 from fetrack.model import Model, build_model
+from fetrack.run.lateral_outputs import criteria_summary, simulate_lateral
 from fetrack.run.lateral_track import LateralCarTrack, LateralState
 from fetrack.run.static import solve_track_static
 from fetrack.run.track import track_newmark
@@ -66,7 +68,13 @@ def _model() -> Model:
                 "rotational_stiffness": K_T * SPACING,
             },
             "segments": [
-                {"name": "t", "x0": 0.0, "x1": LENGTH, "type": "rigid", "rail_seat_spacing": SPACING}
+                {
+                    "name": "t",
+                    "x0": 0.0,
+                    "x1": LENGTH,
+                    "type": "rigid",
+                    "rail_seat_spacing": SPACING,
+                }
             ],
         }
     )
@@ -85,6 +93,7 @@ def _run(speed: float, curved: bool) -> RigidTrackCar:
     return RigidTrackCar(car, table, speed, kappa, cant_angle(0.15, kappa))
 
 
+@functools.cache
 def _coupled(run: RigidTrackCar, wind: float = 0.0) -> tuple[LateralCarTrack, LateralState]:
     model = _model()
     n = model.track()[1].n_dofs
@@ -157,11 +166,20 @@ def test_curve_with_cant_on_the_flexible_track() -> None:
 def test_a_few_steps_stay_near_the_static_state() -> None:
     system, state = _coupled(_run(50.0, False))
     weight = system.run.car.total_mass * G
-    s = state
-    for _ in range(20):
-        s = system.step(s)
+    s, history = simulate_lateral(system, state, 20)
     assert s.time == pytest.approx(20 * 2e-4)
+    assert history.time.shape == (21,)
     assert float(s.wheels.vertical.sum()) == pytest.approx(weight, rel=0.02)
     # a symmetric car on tangent track stays symmetric
     np.testing.assert_allclose(s.wheels.vertical[:, 0], s.wheels.vertical[:, 1], rtol=1e-6)
     np.testing.assert_allclose(s.wheels.lateral[:, 0], -s.wheels.lateral[:, 1], rtol=1e-6)
+    axle = weight / 4.0
+    summary = criteria_summary(history, axle)
+    json.dumps(summary)
+    lv = np.abs(history.lateral) / history.vertical
+    assert summary["derailment_quotient_L_over_V"]["max"] == pytest.approx(float(lv.max()))
+    p = history.vertical
+    dv = np.abs(p[..., 0] - p[..., 1]) / (p[..., 0] + p[..., 1])
+    assert summary["wheel_unloading_dV_over_V"]["max"] == pytest.approx(float(dv.max()), abs=1e-12)
+    assert summary["wheel_rail_lateral_force"]["limit"] == pytest.approx(10e3 + axle / 3.0)
+    assert all(summary[k]["ok"] for k in summary if isinstance(summary[k], dict))

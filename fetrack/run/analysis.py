@@ -89,9 +89,10 @@ def _refuse_curved_vehicle(model: Model) -> None:
     (``fetrack.case.alignment``), where the curve changes nothing."""
     if model.case.alignment and model.case.vehicle is not None:
         raise NotImplementedError(
-            "[[alignment]] with a [vehicle]: the vehicle models carry no centrifugal and cant "
-            "forces yet (issue #18: the lateral vehicle on the track); the curve geometry, cant "
-            "deficiency and balance speed are available from fetrack.vehicle.curve, and "
-            "failed_fasteners rail = 'low'/'high' uses the curves; remove [[alignment]] to run "
-            "the vehicle on straight track"
+            "[[alignment]] with a [vehicle]: the case's vehicle models are vertical (no "
+            "centrifugal and cant forces). The lateral car on a curve with cant runs from Python "
+            "(issue #18, docs/seed-002.md): fetrack.vehicle.lateral_dynamics.RigidTrackCar on "
+            "rigid track and fetrack.run.lateral_track.LateralCarTrack on this case's track "
+            "model; its [vehicle] case section and `fetrack run` wiring are not implemented "
+            "yet. Remove [[alignment]] to run the vertical vehicle on straight track"
         )

@@ -50,7 +50,7 @@ from fetrack.integrators.newmark import Newmark, NewmarkState
 from fetrack.integrators.zhai import CsrOperator, Zhai, ZhaiState
 from fetrack.model.model import Model
 from fetrack.vehicle.lateral_car import N_DOF, WHEELSETS
-from fetrack.vehicle.lateral_dynamics import _FREE, _WS, RigidTrackCar
+from fetrack.vehicle.lateral_dynamics import FREE_DOFS, WHEELSET_DOFS, RigidTrackCar
 from fetrack.vehicle.wheel_rail import WheelRailForces, wheel_rail_forces
 
 FloatArray = NDArray[np.float64]
@@ -103,7 +103,9 @@ def rail_rows(model: Model, x: FloatArray) -> tuple[IntArray, FloatArray]:
         )
         for k, (c, comps) in enumerate(parts):
             nodes = (n1, n1, n2, n2) if len(comps) == 4 else (n1, n2)
-            full = np.column_stack([global_dof(nd, cp) for nd, cp in zip(nodes, comps, strict=True)])
+            full = np.column_stack(
+                [global_dof(nd, cp) for nd, cp in zip(nodes, comps, strict=True)]
+            )
             red = dofmap.to_free(full)
             cc = c[:, : full.shape[1]]
             dofs[:, r, k, : full.shape[1]] = np.where(red >= 0, red, 0)
@@ -211,7 +213,7 @@ class LateralCarTrack:
         """Wheel forces on the car and the loads ``(4, 2, 3)`` on the rail measures, for the
         car's ``(q, q̇)`` (35,) and the rails' measures and rates (each ``(4, 2, 3)``)."""
         e = self.e
-        ws, wv = q[_WS], qd[_WS]
+        ws, wv = q[WHEELSET_DOFS], qd[WHEELSET_DOFS]
         sides = np.array([1.0, -1.0])
         # the contact's offset from its rail's centre line (lagged: the rigid table's)
         eta = self.run.table.lookup(ws[:, 0])[2]
@@ -246,9 +248,7 @@ class LateralCarTrack:
 
         def residual(rr: FloatArray) -> tuple[FloatArray, WheelRailForces]:
             dm = (compliance @ rr).reshape(4, 2, 3)
-            f, load = self.wheel_forces(
-                q, qd, meas0 + dm, rate0 + rate_factor * dm
-            )
+            f, load = self.wheel_forces(q, qd, meas0 + dm, rate0 + rate_factor * dm)
             return rr - load.ravel(), f
 
         rr = guess.copy()
@@ -277,7 +277,7 @@ class LateralCarTrack:
         """``(35,)`` external force on the car: gravity, centrifugal, the curve's prestress
         of the suspension, and the wheel forces."""
         f = self._prestress.copy()
-        f[_WS] += wheels.generalised
+        f[WHEELSET_DOFS] += wheels.generalised
         return f
 
     # -- start and steps
@@ -313,16 +313,16 @@ class LateralCarTrack:
 
         def residual(u: FloatArray) -> FloatArray:
             qq = q.copy()
-            qq[_FREE] = u
+            qq[FREE_DOFS] = u
             _, f = contact(qq)
             car = -self.run.car.stiffness @ qq + self.car_force(f)
-            return np.asarray(car[_FREE] / weight, dtype=np.float64)
+            return np.asarray(car[FREE_DOFS] / weight, dtype=np.float64)
 
-        res = root(residual, q[_FREE], method="hybr", options={"xtol": 1e-13})
+        res = root(residual, q[FREE_DOFS], method="hybr", options={"xtol": 1e-13})
         # the inner contact solve's round-off bounds the attainable residual near 1e-9 W
         if float(np.max(np.abs(residual(res.x)))) > 1e-8:
             raise SolverError(f"static car on the track did not converge: {res.message}")
-        q[_FREE] = res.x
+        q[FREE_DOFS] = res.x
         rr, f = contact(q)
         u = ug + g @ rr
         tstate = self.track.init(u, np.zeros(n), self.track_force(t0) + nt @ rr, t0)

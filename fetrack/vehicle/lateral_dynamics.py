@@ -39,11 +39,21 @@ from fetrack.vehicle.wheel_rail import WheelRailForces, WheelRailTable, wheel_ra
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["RigidTrackCar", "SafetyIndices", "cant_angle", "safety_indices"]
+__all__ = [
+    "FREE_DOFS",
+    "WHEELSET_DOFS",
+    "RigidTrackCar",
+    "SafetyIndices",
+    "cant_angle",
+    "safety_indices",
+]
 
-_WS = np.array([5 * w + d for w in WHEELSETS for d in range(5)]).reshape(4, 5)
-_SPIN = _WS[:, PITCH]
-_FREE = np.setdiff1d(np.arange(N_DOF), _SPIN)
+#: ``(4, 5)`` the car's coordinates of each wheelset.
+WHEELSET_DOFS = np.array([5 * w + d for w in WHEELSETS for d in range(5)]).reshape(4, 5)
+#: The wheelsets' spin perturbations (no static position).
+SPIN_DOFS = WHEELSET_DOFS[:, PITCH]
+#: Every other coordinate: the unknowns of a static solve.
+FREE_DOFS = np.setdiff1d(np.arange(N_DOF), SPIN_DOFS)
 
 
 def cant_angle(cant: float, curvature: float, rail_centres: float = 1.5) -> float:
@@ -115,7 +125,12 @@ class RigidTrackCar:
     def contact(self, q: FloatArray, qd: FloatArray) -> WheelRailForces:
         """Wheel–rail forces at the state ``(q, q̇)`` (each ``(35,)``)."""
         return wheel_rail_forces(
-            self.table, q[_WS], qd[_WS], self.speed, self.curvature, self.friction
+            self.table,
+            q[WHEELSET_DOFS],
+            qd[WHEELSET_DOFS],
+            self.speed,
+            self.curvature,
+            self.friction,
         )
 
     def forces(self, q: FloatArray, qd: FloatArray) -> FloatArray:
@@ -123,7 +138,7 @@ class RigidTrackCar:
         car = self.car
         f = -car.stiffness @ (q - car.straight_line(self.curvature)) - car.damping @ qd
         f += self.body_forces()
-        f[_WS] += self.contact(q, qd).generalised
+        f[WHEELSET_DOFS] += self.contact(q, qd).generalised
         return f
 
     def rhs(self, t: float, x: FloatArray) -> FloatArray:
@@ -141,7 +156,7 @@ class RigidTrackCar:
         for w in WHEELSETS:
             k[5 * w + Z, 5 * w + Z] += 2.0 * kc
             k[5 * w + 2, 5 * w + 2] += 2.0 * kc * s * s
-        vertical = np.array([i for i in _FREE if i % 5 in (Z, PITCH)])
+        vertical = np.array([i for i in FREE_DOFS if i % 5 in (Z, PITCH)])
         q = np.zeros(N_DOF)
         f = self.body_forces()
         q[vertical] = np.linalg.solve(k[np.ix_(vertical, vertical)], f[vertical])
@@ -166,13 +181,13 @@ class RigidTrackCar:
 
         def residual(u: FloatArray) -> FloatArray:
             qq = q.copy()
-            qq[_FREE] = u
-            return self.forces(qq, zero)[_FREE] / scale
+            qq[FREE_DOFS] = u
+            return self.forces(qq, zero)[FREE_DOFS] / scale
 
-        sol = root(residual, q[_FREE], method="hybr", options={"xtol": 1e-13})
+        sol = root(residual, q[FREE_DOFS], method="hybr", options={"xtol": 1e-13})
         if not sol.success or float(np.max(np.abs(residual(sol.x)))) > 1e-9:
             raise RuntimeError(f"the car's static equilibrium did not converge: {sol.message}")
-        q[_FREE] = sol.x
+        q[FREE_DOFS] = sol.x
         return q
 
     def state_matrix(self, q: FloatArray | None = None, step: float = 1e-7) -> FloatArray:
@@ -180,7 +195,7 @@ class RigidTrackCar:
         differences), on ``x = (q without the 4 wheelset spins, q̇)``."""
         q = self.static_equilibrium() if q is None else q
         x0 = np.concatenate([q, np.zeros(N_DOF)])
-        keep = np.concatenate([_FREE, N_DOF + np.arange(N_DOF)])
+        keep = np.concatenate([FREE_DOFS, N_DOF + np.arange(N_DOF)])
         jac = np.zeros((keep.size, keep.size))
         for j, col in enumerate(keep):
             h = step * (1.0 if col < N_DOF else 1e2)
