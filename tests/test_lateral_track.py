@@ -15,7 +15,9 @@ from __future__ import annotations
 import functools
 import json
 import math
+import tomllib
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,8 +26,10 @@ from verification_report import VerificationRecorder
 from fetrack.analytical.beam_on_foundation import winkler_static_deflection
 from fetrack.analytical.rail_supports import torsional_foundation_rotation
 from fetrack.case import Case
+from fetrack.errors import CaseError
 from fetrack.materials import RAIL_SECTIONS
 from fetrack.model import Model, build_model
+from fetrack.run.analysis import simulate
 from fetrack.run.lateral_outputs import criteria_summary, simulate_lateral
 from fetrack.run.lateral_track import LateralCarTrack, LateralState
 from fetrack.run.static import solve_track_static
@@ -38,6 +42,7 @@ from fetrack.vehicle.profiles import conical_wheel, rail_60e1
 from fetrack.vehicle.wheel_rail import WheelRailTable
 
 G = 9.81
+ROOT = Path(__file__).resolve().parents[1]
 UIC60 = RAIL_SECTIONS["UIC60"]
 NU = 0.3
 J = 2.473346e-6  # seed 002's CN60 torsion constant, m⁴
@@ -183,3 +188,46 @@ def test_a_few_steps_stay_near_the_static_state() -> None:
     assert summary["wheel_unloading_dV_over_V"]["max"] == pytest.approx(float(dv.max()), abs=1e-12)
     assert summary["wheel_rail_lateral_force"]["limit"] == pytest.approx(10e3 + axle / 3.0)
     assert all(summary[k]["ok"] for k in summary if isinstance(summary[k], dict))
+
+
+def _example(**changes: object) -> dict[str, object]:
+    with open(ROOT / "examples/seed002_lateral_car.toml", "rb") as fh:
+        data = tomllib.load(fh)
+    data["analysis"]["t_end"] = 0.002  # 10 steps: the start and the first steps
+    for key, value in changes.items():
+        if value is None:
+            data.pop(key, None)
+        else:
+            data[key] = value
+    return data
+
+
+@pytest.mark.slow
+def test_fetrack_run_of_the_lateral_car_on_tangent_and_curved_track() -> None:
+    tangent = _example(alignment=None)
+    tangent["segments"][0].pop("failed_fasteners")  # type: ignore[index]
+    res = simulate(build_model(Case.from_dict(tangent)))
+    info = res.info["lateral_car"]
+    # a symmetric car on tangent track: equal wheel loads (ΔV/V = 0), all criteria met
+    assert info["wheel_unloading_dV_over_V"]["max"] < 1e-6
+    assert all(v["ok"] for v in info.values() if isinstance(v, dict))
+    curved = simulate(build_model(Case.from_dict(_example())))
+    info = curved.info["lateral_car"]
+    # 350 km/h in the 7000 m / 150 mm curve: a cant deficiency of 65 mm unloads the inner
+    # wheels by ≈ a_nc h / (g s) (the car's roll adds to it)
+    a_nc = (350 / 3.6) ** 2 / 7000.0 - G * 0.15 / 1.5
+    assert info["wheel_unloading_dV_over_V"]["max"] > 0.5 * a_nc * 1.2 / (G * 1.5)
+    assert all(v["ok"] for v in info.values() if isinstance(v, dict))
+
+
+def test_lateral_vehicle_case_errors() -> None:
+    bad = _example()
+    bad["vehicle"] = dict(bad["vehicle"], preset="SS8")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"vehicle\.preset = 'SS8' with lateral = true"):
+        Case.from_dict(bad)
+    one_rail = _example()
+    one_rail["rail"] = dict(one_rail["rail"], count=1)  # type: ignore[arg-type]
+    one_rail["probes"] = []
+    one_rail["segments"][0].pop("failed_fasteners")  # type: ignore[index]
+    with pytest.raises(CaseError, match=r"rail\.count = 1 with vehicle\.lateral = true"):
+        simulate(build_model(Case.from_dict(one_rail)))

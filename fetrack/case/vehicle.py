@@ -112,6 +112,9 @@ class Vehicle(CaseModel):
     masses, suspension stiffness and damping by the same factor (the vehicle's natural
     frequencies stay), one wheel–rail contact per wheel as before (for the axle-load studies
     of seed 004, 180–250 kN); in a consist each car has its own.
+    ``lateral = true`` runs the 35-DOF lateral car instead (issue 18,
+    :mod:`fetrack.run.lateral_system`): preset ``CRH3`` only, on a two-rail track, travelling
+    towards +x; the curves of ``[[alignment]]`` act on it (curvature and cant).
     """
 
     preset: str | None = None
@@ -122,6 +125,7 @@ class Vehicle(CaseModel):
     hertz_stiffness: PositiveFloat | None = None
     tread: Tread = Tread.CONICAL
     axle_load: PositiveFloat | None = None
+    lateral: bool = False
 
     @model_validator(mode="before")
     @classmethod
@@ -143,6 +147,21 @@ class Vehicle(CaseModel):
                 f"preset = '{self.preset}' and consist exclude each other: give one vehicle "
                 f"or a train (add the {self.preset} to the consist)"
             )
+        if self.lateral:
+            bad = (
+                ("preset", self.preset, self.preset is None or self.preset.upper() != "CRH3"),
+                ("consist", self.consist, self.consist is not None),
+                ("axle_load", self.axle_load, self.axle_load is not None),
+                ("direction", self.direction, self.direction is not Direction.POSITIVE),
+                ("hertz_stiffness", self.hertz_stiffness, self.hertz_stiffness is not None),
+            )
+            for name, value, wrong in bad:
+                if wrong:
+                    raise ValueError(
+                        f"vehicle.{name} = {value!r} with lateral = true: the lateral car is "
+                        "the preset 'CRH3' alone, towards '+x', its Hertz constant from the "
+                        "wheel and rail profiles"
+                    )
         if self.consist is not None and not self.consist:
             raise ValueError("consist = []: a train needs at least one car")
         if self.consist is not None and self.axle_load is not None:

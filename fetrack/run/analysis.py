@@ -87,12 +87,11 @@ def simulate(model: Model, progress: bool = False, outputs: RunOutputs | None = 
 def _refuse_curved_vehicle(model: Model) -> None:
     """A vehicle does not take the curves yet; a track without one is modelled straight
     (``fetrack.case.alignment``), where the curve changes nothing."""
-    if model.case.alignment and model.case.vehicle is not None:
+    vehicle = model.case.vehicle
+    if model.case.alignment and vehicle is not None and not vehicle.lateral:
         raise NotImplementedError(
-            "[[alignment]] with a [vehicle]: the case's vehicle models are vertical (no "
-            "centrifugal and cant forces). The lateral car on a curve with cant runs from Python "
-            "(issue #18, docs/seed-002.md): fetrack.vehicle.lateral_dynamics.RigidTrackCar on "
-            "rigid track and fetrack.run.lateral_track.LateralCarTrack on this case's track "
-            "model; its [vehicle] case section and `fetrack run` wiring are not implemented "
-            "yet. Remove [[alignment]] to run the vertical vehicle on straight track"
+            "[[alignment]] with a [vehicle]: the vertical vehicle models carry no centrifugal "
+            "and cant forces; set vehicle.lateral = true for the 35-DOF lateral car on the "
+            "curve (issue #18, docs/seed-002.md), or remove [[alignment]] to run the vertical "
+            "vehicle on straight track"
         )

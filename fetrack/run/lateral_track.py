@@ -40,7 +40,6 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
-from scipy.optimize import root
 
 from fetrack.elements.beam3d import hermite_lateral, hermite_vertical, linear_axial
 from fetrack.elements.dofs import Dof, global_dof
@@ -198,6 +197,13 @@ class LateralCarTrack:
         """Time step, s."""
         return self.track.dt
 
+    def set_run(self, run: RigidTrackCar) -> None:
+        """Take the car at another curvature and cant (the same car, table and speed): the
+        curve's forces of the steps that follow."""
+        car = run.car
+        self.run = run
+        self._prestress = car.stiffness @ car.straight_line(run.curvature) + run.body_forces()
+
     def wheel_x(self, t: float) -> FloatArray:
         """``(4,)`` wheelset positions at ``t``, m."""
         return self.x0 + self.run.speed * t + self.run.car.body_x[list(WHEELSETS)]
@@ -318,11 +324,32 @@ class LateralCarTrack:
             car = -self.run.car.stiffness @ qq + self.car_force(f)
             return np.asarray(car[FREE_DOFS] / weight, dtype=np.float64)
 
-        res = root(residual, q[FREE_DOFS], method="hybr", options={"xtol": 1e-13})
-        # the inner contact solve's round-off bounds the attainable residual near 1e-9 W
-        if float(np.max(np.abs(residual(res.x)))) > 1e-8:
-            raise SolverError(f"static car on the track did not converge: {res.message}")
-        q[FREE_DOFS] = res.x
+        # Newton with a finite-difference Jacobian of absolute steps: the coordinates span
+        # 0 (a centred wheelset) to 0.4 m (the carbody's sag), relative steps would not do
+        u = q[FREE_DOFS].copy()
+        r0 = residual(u)
+        for _ in range(40):
+            if float(np.max(np.abs(r0))) <= 1e-10:
+                break
+            jac = np.empty((u.size, u.size))
+            for j in range(u.size):
+                up = u.copy()
+                up[j] += 1e-8
+                jac[:, j] = (residual(up) - r0) / 1e-8
+            du = np.linalg.solve(jac, -r0)
+            lam = min(1.0, 1e-3 / max(float(np.max(np.abs(du))), 1e-300))
+            while True:
+                trial = residual(u + lam * du)
+                if np.linalg.norm(trial) < np.linalg.norm(r0) or lam < 1e-4:
+                    break
+                lam *= 0.5
+            u, r0 = u + lam * du, trial
+        if float(np.max(np.abs(r0))) > 1e-8:
+            raise SolverError(
+                "static car on the track did not converge: residual "
+                f"{float(np.max(np.abs(r0))):.3g} of the car's weight"
+            )
+        q[FREE_DOFS] = u
         rr, f = contact(q)
         u = ug + g @ rr
         tstate = self.track.init(u, np.zeros(n), self.track_force(t0) + nt @ rr, t0)

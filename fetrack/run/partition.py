@@ -15,6 +15,8 @@ partition           model                                   dynamic system (sche
 ``support_contact`` a track with tension-free supports      :mod:`fetrack.run.support_contact`
                     (sleepers that can lift off their       (Zhai vehicle, Newmark track with
                     ballast), with or without a vehicle     an active set of contacts)
+``lateral_track``   a track with ``vehicle.lateral = true``  :mod:`fetrack.run.lateral_system`
+                    (the 35-DOF car, curves and cant)       (Zhai car, Newmark track)
 =================== ======================================= ==================================
 
 :data:`PARTITIONS` holds, per partition, the builder of its dynamic system (a
@@ -34,6 +36,7 @@ from typing import Any
 
 from fetrack.model.model import Model
 from fetrack.run.coupled import run_coupled_static
+from fetrack.run.lateral_system import build_lateral_track_system
 from fetrack.run.result import Result
 from fetrack.run.soil import build_soil_system, run_soil_static
 from fetrack.run.static import run_modal, run_static
@@ -58,6 +61,7 @@ class Partition(StrEnum):
     SOIL = "soil"
     TRACK_SOIL = "track_soil"
     SUPPORT_CONTACT = "support_contact"
+    LATERAL_TRACK = "lateral_track"
 
 
 @dataclass(frozen=True)
@@ -82,6 +86,13 @@ class Analyses:
     modal: Callable[[Model], Result] | None = None
 
 
+def _lateral_static(model: Model) -> Result:
+    raise NotImplementedError(
+        "analysis.type = 'static' with vehicle.lateral = true: the lateral car's static start "
+        "is the first state of a dynamic run (analysis.type = 'dynamic')"
+    )
+
+
 PARTITIONS: dict[Partition, Analyses] = {
     Partition.TRACK: Analyses("a track", build_track_system, run_static, run_modal),
     Partition.VEHICLE_TRACK: Analyses(
@@ -97,6 +108,9 @@ PARTITIONS: dict[Partition, Analyses] = {
         run_contact_static,
         run_modal,  # linearised about closed contacts
     ),
+    Partition.LATERAL_TRACK: Analyses(
+        "the lateral car on a track", build_lateral_track_system, _lateral_static
+    ),
 }
 """The registry: each partition's dynamic system builder and static and modal analyses."""
 
@@ -109,6 +123,8 @@ def partition_of(model: Model) -> Partition:
         return Partition.TRACK_SOIL
     if has_tension_free_supports(model):
         return Partition.SUPPORT_CONTACT
+    if model.case.vehicle is not None and model.case.vehicle.lateral:
+        return Partition.LATERAL_TRACK
     if model.case.vehicle is not None:
         return Partition.VEHICLE_TRACK
     return Partition.TRACK
