@@ -3,7 +3,9 @@
 Per recorded step: each wheel's lateral force ``Q`` and vertical force ``P`` of the rail on
 the wheel (N), the derailment quotient ``L/V = |Q|/P``, each wheelset's load reduction
 ``ΔV/V = |P_L − P_R| / (P_L + P_R)`` (seed 002 eq. 11), the rails' lateral displacement and
-twist under the wheels (m, rad) and the carbody's lateral acceleration (m/s²).
+twist under the wheels (m, rad) and the carbody's lateral acceleration (m/s²). A lifted
+wheel (``P = 0``) has no L/V; the summary counts its records (``lifted_wheel_records``) and
+its wheelset's ``ΔV/V = 1`` exceeds the limit.
 
 :func:`criteria_summary` gives the maxima against their limits, a ``summary.json``-ready
 dict. The limits are seed 002's (its §3.1, after Zhang (2011), the standard of the Chinese
@@ -133,7 +135,9 @@ def criteria_summary(
         Default :class:`SafetyLimits`.
     """
     lim = limits or SafetyLimits()
-    finite_lv = np.where(np.isfinite(history.derailment), history.derailment, np.inf)
+    # L/V is undefined on a lifted wheel (P = 0): counted apart, and ΔV/V = 1 flags it
+    lifted = ~np.isfinite(history.derailment)
+    finite_lv = np.where(lifted, 0.0, history.derailment)
 
     def entry(value: float, limit: float, unit: str) -> dict[str, Any]:
         return {"max": value, "limit": limit, "unit": unit, "ok": bool(value <= limit)}
@@ -145,6 +149,7 @@ def criteria_summary(
             float(np.max(np.abs(history.lateral))), lim.lateral(axle_load), "N"
         ),
         "wheel_rail_vertical_force": entry(float(np.max(history.vertical)), lim.vertical, "N"),
+        "lifted_wheel_records": int(np.count_nonzero(lifted)),
         "rail_lateral_displacement_max": float(np.max(np.abs(history.rail_lateral))),
         "rail_twist_max": float(np.max(np.abs(history.rail_twist))),
         "carbody_lateral_acceleration_max": float(
