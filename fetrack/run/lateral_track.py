@@ -391,7 +391,3 @@ class LateralCarTrack:
         dofs, coef = self._flat_rows(state.time)
         return self._measures(dofs, coef, state.track.displacement)
 
-
-def carbody_lateral_acceleration(state: LateralState) -> float:
-    """The carbody's lateral acceleration in the track plane, m/s²."""
-    return float(state.car.a[0])
