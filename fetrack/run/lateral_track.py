@@ -390,4 +390,3 @@ class LateralCarTrack:
         under the wheels."""
         dofs, coef = self._flat_rows(state.time)
         return self._measures(dofs, coef, state.track.displacement)
-
