@@ -87,11 +87,11 @@ def simulate(model: Model, progress: bool = False, outputs: RunOutputs | None = 
 def _refuse_curved_vehicle(model: Model) -> None:
     """A vehicle does not take the curves yet; a track without one is modelled straight
     (``fetrack.case.alignment``), where the curve changes nothing."""
-    if model.case.alignment and model.case.vehicle is not None:
+    vehicle = model.case.vehicle
+    if model.case.alignment and vehicle is not None and not vehicle.lateral:
         raise NotImplementedError(
-            "[[alignment]] with a [vehicle]: the vehicle models carry no centrifugal and cant "
-            "forces yet (issue #18: the lateral vehicle on the track); the curve geometry, cant "
-            "deficiency and balance speed are available from fetrack.vehicle.curve, and "
-            "failed_fasteners rail = 'low'/'high' uses the curves; remove [[alignment]] to run "
-            "the vehicle on straight track"
+            "[[alignment]] with a [vehicle]: the vertical vehicle models carry no centrifugal "
+            "and cant forces; set vehicle.lateral = true for the 35-DOF lateral car on the "
+            "curve (issue #18, docs/seed-002.md), or remove [[alignment]] to run the vertical "
+            "vehicle on straight track"
         )
