@@ -70,6 +70,7 @@ from fetrack.case.parts import (
 from fetrack.case.paths import apply_override, resolve_path
 from fetrack.case.settlement import Settlement, SettlementShape, ShearReference
 from fetrack.case.stack import LayeredTrack, LayerJoint, StackLayer
+from fetrack.case.stress_lines import StressBound, StressLine
 from fetrack.case.substructure import (
     Boundaries,
     BoundaryType,
@@ -136,6 +137,8 @@ __all__ = [
     "SegmentRailpads",
     "SegmentType",
     "Settlement",
+    "StressBound",
+    "StressLine",
     "SettlementShape",
     "ShearReference",
     "Slab",
@@ -178,6 +181,7 @@ class Case(CaseModel):
     loads: tuple[Load, ...] = ()
     probes: tuple[Probe, ...] = ()
     envelopes: tuple[Envelope, ...] = ()
+    stress_lines: tuple[StressLine, ...] = ()
     output: Output = Output()
     quick: dict[str, Any] | None = None
     alignment: tuple[Curve, ...] = ()
@@ -194,6 +198,11 @@ class Case(CaseModel):
             raise ValueError(
                 "settlement: a foundation settlement acts under a track; this case has no "
                 "[[segments]]"
+            )
+        if self.stress_lines and self.substructure is None:
+            raise ValueError(
+                "stress_lines: stresses are read in the layers of a [substructure]; this case "
+                "has none"
             )
         self._check_segments()
         alignment_of(self.alignment)  # curves in order, not overlapping
@@ -336,6 +345,7 @@ class Case(CaseModel):
                     f"{sorted(RAIL_SECTIONS)} or a table of constants"
                 )
         _check_unique("probes", [p.name for p in self.probes])
+        _check_unique("stress_lines", [line.label for line in self.stress_lines])
 
     def _check_positions(self) -> None:
         x_min, x_max = self.x_range

@@ -11,7 +11,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fetrack.post.limits import Bound, limits_for
+from fetrack.case.stress_lines import StressBound
 from fetrack.run.result import Envelope, Result
+from fetrack.run.stress_lines import StressLineEnvelope
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -112,6 +114,9 @@ def plot_result(result: Result, directory: str | os.PathLike[str]) -> list[Path]
     for (quantity, rail), envs in by_wheel.items():
         path = out / f"envelope_{quantity.replace('.', '_')}_{rail}.png"
         written.append(plot_wheel_envelopes(result, envs, path))
+    if result.stress_lines:
+        for k, line in enumerate(result.stress_lines):
+            written.append(plot_stress_line(result, line, out / f"stress_line_{k}.png"))
     if result.frequencies is not None and result.frequencies.size:
         fig, ax = plt.subplots(figsize=(7, 4))
         ax.plot(np.arange(1, result.frequencies.size + 1), result.frequencies, "o-")
@@ -258,6 +263,41 @@ def plot_wheel_envelopes(
     rail = envelopes[0].rail
     ax.set_title(f"{result.case.name}: {quantity} envelope per wheel, {rail} rail", pad=24)
     ax.legend(fontsize="small", loc="best", ncol=2)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def plot_stress_line(
+    result: Result, line: StressLineEnvelope, path: str | os.PathLike[str]
+) -> Path:
+    """Compression ``−σ_zz`` (max and min over the run), ``−σ₃`` and ``σ₁`` along x in MPa
+    over the shaded segments, the allowable as a dash-dotted line (compression positive, so
+    a compressive allowable is drawn above zero and a tensile one below it)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(10, 4.2))
+    shade_segments(ax, result)
+    s = line.spec
+    mpa = 1e-6
+    ax.plot(line.x, -line.sigma_zz_min * mpa, color="C3", label="max compression −σ_zz")
+    ax.plot(line.x, -line.sigma_zz_max * mpa, color="C0", lw=0.8, label="min compression −σ_zz")
+    ax.plot(line.x, -line.sigma3_min * mpa, color="C1", lw=0.8, ls="--", label="max −σ₃")
+    ax.plot(line.x, -line.sigma1_max * mpa, color="C2", lw=0.8, ls="--", label="min −σ₁")
+    if s.allowable is not None:
+        sign = 1.0 if s.bound is StressBound.COMPRESSION else -1.0
+        label = f"allowable {s.allowable * mpa:.3g} MPa" + (f" ({s.source})" if s.source else "")
+        ax.axhline(sign * s.allowable * mpa, color="k", ls="-.", lw=1.0, label=label)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("stress [MPa], compression positive")
+    ax.set_title(
+        f"{result.case.name}: {s.layer} at depth {s.depth:g} m, y = {s.y:g} m "
+        "(from the self-weight state)",
+        pad=24,
+    )
+    ax.legend(fontsize="small", loc="best")
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     out = Path(path)

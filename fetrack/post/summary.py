@@ -52,6 +52,13 @@ def summary(result: Result) -> dict[str, Any]:
             "checked": [c.as_dict() for c in checks],
             "exceeded": sorted({c.what for c in checks if c.exceeded}),
         }
+    if result.stress_lines:
+        lines = [env.check() for env in result.stress_lines]
+        out["stress_lines"] = {
+            "checked": lines,
+            "failed": [c["name"] for c in lines if c["passed"] is False],
+            "zero": "self-weight state (the stresses the loads add)",
+        }
     extra = transition_summary(result)  # per-segment rail displacement (rail.uz envelope)
     if extra:
         out["metrics"] = {**out.get("metrics", {}), **extra.pop("metrics")}

@@ -71,6 +71,19 @@ def write_result(result: Result, directory: str | os.PathLike[str]) -> dict[str,
         cols = [np.pad(c.astype(float), (0, n - c.size), constant_values=np.nan) for c in cols]
         files["envelopes"] = out / "envelopes.csv"
         atomic_write_text(files["envelopes"], _csv_text(heads, cols))
+    if result.stress_lines:
+        heads, cols = [], []
+        for line in result.stress_lines:
+            tag = f"stress:{line.spec.label}"
+            heads += [f"{tag} x [m]", f"{tag} z [m]"]
+            heads += [f"{tag} {q} [Pa]" for q in ("sigma_zz min", "sigma_zz max")]
+            heads += [f"{tag} sigma1 max [Pa]", f"{tag} sigma3 min [Pa]"]
+            cols += [line.x, line.z, line.sigma_zz_min, line.sigma_zz_max]
+            cols += [line.sigma1_max, line.sigma3_min]
+        n = max(c.size for c in cols)
+        cols = [np.pad(c.astype(float), (0, n - c.size), constant_values=np.nan) for c in cols]
+        files["stress_lines"] = out / "stress_lines.csv"
+        atomic_write_text(files["stress_lines"], _csv_text(heads, cols))
     if result.frequencies is not None:
         files["modes"] = out / "modes.csv"
         directions = result.info.get("mode_directions", [""] * result.frequencies.size)

@@ -26,6 +26,7 @@ track's) would settle the rail over it by half a millimetre before any train.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time as _time
 from collections.abc import Callable, Mapping
@@ -52,6 +53,7 @@ from fetrack.model.substructure import cell_stress
 from fetrack.run.probes import make_probes
 from fetrack.run.result import Result
 from fetrack.run.static import static_result
+from fetrack.run.stress_lines import StressLineTracker
 from fetrack.run.step_bound import coupled_run_bound
 from fetrack.run.time_grid import TimeGrid
 from fetrack.run.track_load import track_force
@@ -197,6 +199,7 @@ def run_coupled_static(model: Model) -> Result:
         f_t = f_t + cm.track.gravity
     u_t, u_s, _ = cm.static_solution(f_t, soil_static)
     sw_values = None
+    sw_s = None
     if model.case.analysis.gravity and any(
         p.reference is ProbeReference.TRAFFIC for p in model.case.probes
     ):
@@ -215,7 +218,14 @@ def run_coupled_static(model: Model) -> Result:
     reference = ProbeZero.from_values(model.case, names, sw_values)
     info = {"n_solid_dofs": cm.n_soil, "n_interface_pairs": int(cm.interface.n_pairs)}
     row = np.array([values[n] for n in names])
-    return static_result(model, names, units, row, reference, start, info)
+    result = static_result(model, names, units, row, reference, start, info)
+    if not model.case.stress_lines:
+        return result
+    if sw_s is None and model.case.analysis.gravity:
+        sw_s = cm.static_solution(cm.track.gravity, soil_static)[1]
+    lines = StressLineTracker(model, sw_s)
+    lines.update(u_s)
+    return dataclasses.replace(result, stress_lines=lines.envelopes())
 
 
 def self_weight_values(

@@ -33,6 +33,7 @@ from fetrack.run.envelopes import EnvelopeTracker
 from fetrack.run.output import RunOutputs, start_recorder
 from fetrack.run.plausibility import PlausibilityMonitor
 from fetrack.run.result import Result, RunStatus
+from fetrack.run.stress_lines import StressLineTracker
 from fetrack.run.system import DynamicSystem, Observation
 from fetrack.run.timeloop import time_loop
 
@@ -90,6 +91,11 @@ def run_system(
     start = _time.perf_counter() if start is None else start
     grid = system.grid
     envelopes = _envelopes(model, system)
+    stress_lines = (
+        StressLineTracker(model, getattr(system, "soil_self_weight", None))
+        if model.case.stress_lines
+        else None
+    )
     plausibility = _plausibility(model, system)
     wheel_rails = system.wheels.rails if system.wheels is not None else None
     times = np.empty(grid.n_steps + 1)
@@ -112,6 +118,8 @@ def run_system(
                     a=fields.track_a,
                     wheel_compression=observed.wheel_compression,
                 )
+        if stress_lines is not None and observed.fields.soil_u is not None:
+            stress_lines.update(observed.fields.soil_u)
         plausibility.update(
             i,
             observed.fields,
@@ -128,6 +136,7 @@ def run_system(
         **system.records(),
         "envelopes": envelopes,
         "plausibility": plausibility,
+        "stress_lines": stress_lines,
     }
     kind = system.checkpoint_kind
     recorder, current, first = start_recorder(
@@ -192,6 +201,7 @@ def run_system(
         probe_units=system.probe_units,
         probes=system.probe_zero.apply(values[: done + 1]),
         envelopes=envelopes.envelopes() if envelopes is not None else (),
+        stress_lines=stress_lines.envelopes() if stress_lines is not None else (),
         wall_time=_time.perf_counter() - start,
         status=status,
         message=message,

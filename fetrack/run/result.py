@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fetrack.case import Case
+from fetrack.run.stress_lines import StressLineEnvelope
 
 
 class RunStatus(StrEnum):
@@ -62,6 +63,7 @@ class Result:
     probe_units: tuple[str, ...]
     probes: NDArray[np.float64]
     envelopes: tuple[Envelope, ...] = ()
+    stress_lines: tuple[StressLineEnvelope, ...] = ()
     frequencies: NDArray[np.float64] | None = None
     wall_time: float = 0.0
     status: RunStatus = RunStatus.COMPLETED

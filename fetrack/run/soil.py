@@ -17,6 +17,8 @@ number of yielded cells.
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import time as _time
 from dataclasses import dataclass
@@ -47,6 +49,7 @@ from fetrack.run.static import static_result
 from fetrack.run.step_bound import soil_run_bound
 from fetrack.run.system import Observation, ProbeColumns, SystemBase, WheelSet
 from fetrack.run.time_grid import TimeGrid
+from fetrack.run.stress_lines import StressLineTracker
 from fetrack.run.traffic import ProbeZero
 
 __all__ = [
@@ -149,7 +152,14 @@ def run_soil_static(model: Model) -> Result:
     reference = _reference(model, probes.names)
     values = probes.evaluate(u, np.zeros_like(u))
     info = {"n_cells": soil.mesh.n_cells}
-    return static_result(model, probes.names, probes.units, values, reference, start, info)
+    result = static_result(model, probes.names, probes.units, values, reference, start, info)
+    if not model.case.stress_lines:
+        return result
+    # no track, so no self-weight state before a load: the stresses of the loads (and of
+    # the soil's own weight with analysis.gravity)
+    lines = StressLineTracker(model)
+    lines.update(u)
+    return dataclasses.replace(result, stress_lines=lines.envelopes())
 
 
 class SoilSystem(SystemBase[ZhaiState]):

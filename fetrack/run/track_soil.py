@@ -47,6 +47,8 @@ class TrackSoilSystem(MixedSystem[TrackSoilState]):
 
     integrator: TrackSoilIntegrator
 
+    soil_self_weight: FloatArray | None = None
+
     def __init__(self, *args: Any, timing: dict[str, float], **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.timing = timing
@@ -159,7 +161,7 @@ def build_track_soil_system(model: Model) -> TrackSoilSystem:
         ],
     )
     sw_values = self_weight_values(model, cm, *self_weight[:2]) if self_weight is not None else None
-    return TrackSoilSystem(
+    system = TrackSoilSystem(
         grid,
         initial,
         probes,
@@ -177,3 +179,6 @@ def build_track_soil_system(model: Model) -> TrackSoilSystem:
         },
         timing=timing,
     )
+    # the stress lines' zero (fetrack.run.stress_lines), as the track's envelopes'
+    system.soil_self_weight = self_weight[1] if self_weight is not None else None
+    return system
