@@ -139,3 +139,22 @@ def test_bad_stress_line_exit_2(tmp_path: Path) -> None:
 def test_negative_depth_refused() -> None:
     with pytest.raises(CaseError, match="depth"):
         _case('[[stress_lines]]\nlayer = "ballast"\ndepth = -0.1')
+
+
+def test_dynamic_stress_line_envelope() -> None:
+    """A moving load: the envelope of the run holds the largest compression under the
+    load's path, above the value at its start, and is measured from the self-weight state
+    (the run starts there, so the line's minimum compression stays near zero far ahead)."""
+    text = CASE.format(lines=LINES.format(allowable=1e6))
+    text = text.replace('type = "static"', 'type = "dynamic"\nt_end = 0.01\ndt = "auto"')
+    text = text.replace(
+        'type = "point"\nx = 4.5\nforce = -100e3',
+        'type = "moving"\nx0 = 3.0\nspeed = 60.0\nforce = -100e3',
+    )
+    result = simulate(build_model(Case.from_toml_string(text)))
+    top = result.stress_lines[0]
+    comp_max, comp_min = -top.sigma_zz_min, -top.sigma_zz_max
+    assert np.all(np.isfinite(comp_max)) and np.all(comp_max >= comp_min)
+    i = int(np.argmax(comp_max))
+    assert 2.5 <= top.x[i] <= 4.0  # the load runs from 3.0 m to 3.6 m
+    assert np.max(np.abs(comp_max[top.x > 7.5])) < 0.05 * comp_max[i]

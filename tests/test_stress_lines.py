@@ -97,9 +97,7 @@ def test_operator_matches_cell_stress(solved: tuple[SolidMesh, np.ndarray]) -> N
     xs = np.array([0.0625, 0.3125])
     line = build_stress_line(mesh, MATS, layer="stiff", depth=0.0625, y=0.0625, x=xs)
     centre = mesh.nodes[mesh.cells].mean(axis=1)
-    cells = [
-        int(np.argmin(np.linalg.norm(centre - [x, 0.0625, -0.0625], axis=1))) for x in xs
-    ]
+    cells = [int(np.argmin(np.linalg.norm(centre - [x, 0.0625, -0.0625], axis=1))) for x in xs]
     np.testing.assert_allclose(
         line.stress(u), cell_stress(mesh, MATS, u, cells), rtol=1e-9, atol=1e-9 * Q
     )
@@ -149,7 +147,9 @@ def test_interface_stress_against_burmister(
 def test_bad_layer_and_depth(solved: tuple[SolidMesh, np.ndarray]) -> None:
     mesh, _ = solved
     with pytest.raises(CaseError, match=r"stress_lines\[0\]\.layer = 'TCL'.*materials"):
-        build_stress_line(mesh, MATS, layer="TCL", depth=0.1, y=0.0, x=[0.0], field="stress_lines[0]")
+        build_stress_line(
+            mesh, MATS, layer="TCL", depth=0.1, y=0.0, x=[0.0], field="stress_lines[0]"
+        )
     with pytest.raises(CaseError, match=r"depth = 1.5 m is outside the layer 'stiff'.*0 to 1 m"):
         build_stress_line(mesh, MATS, layer="stiff", depth=1.5, y=0.0, x=[0.5])
     with pytest.raises(CaseError, match=r"not under \(x, y\) = \(9, 0\)"):

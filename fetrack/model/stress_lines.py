@@ -90,7 +90,7 @@ def principal_stresses(stress: ArrayLike) -> FloatArray:
     T[:, 1, 2] = T[:, 2, 1] = s[:, 3]
     T[:, 0, 2] = T[:, 2, 0] = s[:, 4]
     T[:, 0, 1] = T[:, 1, 0] = s[:, 5]
-    return np.linalg.eigvalsh(T)
+    return np.asarray(np.linalg.eigvalsh(T), dtype=np.float64)
 
 
 def _layer_mesh(mesh: SolidMesh, layer: str, field: str) -> tuple[SolidMesh, IntArray]:

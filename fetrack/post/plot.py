@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from fetrack.post.limits import Bound, limits_for
 from fetrack.case.stress_lines import StressBound
+from fetrack.post.limits import Bound, limits_for
 from fetrack.run.result import Envelope, Result
 from fetrack.run.stress_lines import StressLineEnvelope
 

@@ -53,8 +53,8 @@ from fetrack.model.substructure import cell_stress
 from fetrack.run.probes import make_probes
 from fetrack.run.result import Result
 from fetrack.run.static import static_result
-from fetrack.run.stress_lines import StressLineTracker
 from fetrack.run.step_bound import coupled_run_bound
+from fetrack.run.stress_lines import StressLineTracker
 from fetrack.run.time_grid import TimeGrid
 from fetrack.run.track_load import track_force
 from fetrack.run.traffic import ProbeZero, track_probe_values

@@ -18,7 +18,6 @@ number of yielded cells.
 from __future__ import annotations
 
 import dataclasses
-
 import math
 import time as _time
 from dataclasses import dataclass
@@ -47,9 +46,9 @@ from fetrack.run.output import StateFields
 from fetrack.run.result import Result
 from fetrack.run.static import static_result
 from fetrack.run.step_bound import soil_run_bound
+from fetrack.run.stress_lines import StressLineTracker
 from fetrack.run.system import Observation, ProbeColumns, SystemBase, WheelSet
 from fetrack.run.time_grid import TimeGrid
-from fetrack.run.stress_lines import StressLineTracker
 from fetrack.run.traffic import ProbeZero
 
 __all__ = [
