@@ -12,14 +12,16 @@ interpolation in ``z`` through the mid-heights of the three column cells nearest
 (extrapolated from the three outermost cells above the first or below the last mid-height;
 linear in a two-cell layer, constant in a one-cell layer).
 
-Why mid-height: the strain of a trilinear hexahedron is exact to second order at ζ = 0 for a
-field linear in z, while its value at a face (ζ = ±1) carries the first-order error of the
-element (measured in ``tests/test_stress_lines.py``: σ_zz at the interface under a stiff
-layer, +5 % read at the face, within 1 % extrapolated from the mid-heights). In plan the
+Why mid-height and a quadratic: in a stiff layer that bends, the trilinear element's σ_zz
+is a small difference of large bending terms, and its value at a face (ζ = ±1) carries the
+element's first-order error; at ζ = 0 it is second-order accurate. Measured in
+``tests/test_stress_lines.py`` (σ_zz at the interface under a stiff layer on the axis of a
+circular load, against Burmister): −24 % read at the stiff cell's face, −3.4 % extrapolated
+linearly from two mid-heights, +0.5 % from the quadratic through three. In plan the
 stress is read at the point itself, averaged over the cells that meet there (a point on a
 face or an edge between cells takes the mean of the cells' values at it, each read in its
 own column: the one-sided value at a face carries the element's first-order error, +8 to
-+12 % in the test, the mean of the two sides −0.7 %; on a mesh boundary such as a symmetry
++12 % in the test, the mean of the two sides −0.3 %; on a mesh boundary such as a symmetry
 plane there is one side, whose value is accurate there by symmetry, as
 ``tests/test_boussinesq_circle.py`` measures).
 
