@@ -137,13 +137,6 @@ def build_model(case: Case) -> Model:
         return Model(case=case, mesh=None, operators=None, soil=build_soil_model(case))
     mesh = build_track_mesh(case)
     if case.substructure is not None:
-        if case.settlement is not None:
-            raise NotImplementedError(
-                "[settlement] under a track on the 3D substructure is not implemented yet "
-                "(issue 13): it acts on the base of the track's springs to the ground (an "
-                "elastic bed, the subgrade springs of [segments.ballast]); remove "
-                "[substructure] or [settlement]"
-            )
         from fetrack.model.track_on_soil import build_coupled
 
         coupled = build_coupled(case, mesh)

@@ -23,9 +23,45 @@ if TYPE_CHECKING:
     from fetrack.linsolve import Factorization
     from fetrack.model.coupled import CoupledModel, JointOperators
 
-__all__ = ["geostatic_displacement", "geostatic_state", "static_active_set", "static_solution"]
+__all__ = [
+    "bilateral_gap",
+    "gap_load",
+    "geostatic_displacement",
+    "geostatic_state",
+    "static_active_set",
+    "static_solution",
+]
 
 FloatArray = NDArray[np.float64]
+
+
+def bilateral_gap(model: CoupledModel) -> FloatArray:
+    """``(m,)`` the gap of each bilateral normal row (0 on tension-free pairs and other
+    rows), m: the rest offset ``u_t − u_s = −g`` of a bonded pair, a settlement of the
+    substructure's top under it (``[settlement]``, :mod:`fetrack.model.track_on_soil`)."""
+    itf = model.interface
+    return np.where(itf.unilateral_pairs[itf.pair], 0.0, itf.row_gap)
+
+
+def gap_load(model: CoupledModel) -> tuple[FloatArray, FloatArray]:
+    """``(n_t,)``, ``(n_s,)`` the loads of the bilateral rows' gaps, N.
+
+    The mixed integrator's row force on the track is ``P = −k (u_t − u_s + g)``
+    (:mod:`fetrack.integrators.mixed_soil`): a bonded pair with a gap is a spring pre-stressed
+    by ``k g``, ``−k g`` on the track row and ``+k g`` on the solid (spread with the tie's
+    weights). The static states add these loads so that a dynamic run starts in equilibrium
+    with the integrator's own rows. Tension-free pairs keep their gap as a separation (not
+    counted here)."""
+    itf = model.interface
+    p = -itf.stiffness * bilateral_gap(model)
+    f_t = np.zeros(model.track.n_dofs)
+    f_s = np.zeros(model.n_soil)
+    if not np.any(p):
+        return f_t, f_s
+    if itf.track_partner is not None and np.any((itf.track_partner >= 0) & (p != 0)):
+        raise NotImplementedError("a gap on an interface row between two track DOFs")
+    np.add.at(f_t, itf.track_dofs, p)
+    return f_t, itf.soil_scatter(-p, model.n_soil)
 
 
 def static_solution(
@@ -67,6 +103,9 @@ def static_solution(
     """
     from fetrack.linsolve import factorize
 
+    gap_t, gap_s = gap_load(model)
+    track_load = np.asarray(track_load) + gap_t
+    soil_load = np.asarray(soil_load) + gap_s
     if joint is None or factorization is None:
         joint = model.joint_operators(static=True)
         with factorize(joint.stiffness, symmetric=True) as fact:

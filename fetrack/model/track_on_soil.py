@@ -58,7 +58,62 @@ def load_path(case: Case) -> tuple[float, float] | None:
 
 
 def build_coupled(case: Case, mesh: TrackMesh) -> CoupledModel:
-    """The substructure under ``mesh`` and the interface, from the case."""
+    """The substructure under ``mesh`` and the interface, from the case (with its
+    ``[settlement]`` as the interface's gaps, :func:`settled_interface`)."""
+    cm = _build_coupled(case, mesh)
+    return settled_interface(case, mesh, cm) if case.settlement is not None else cm
+
+
+def settled_interface(case: Case, mesh: TrackMesh, cm: CoupledModel) -> CoupledModel:
+    """``cm`` with the substructure's top settled by ``[settlement]`` under the track.
+
+    A settlement ``s(x)`` (m, up positive, so ``≤ 0``) of the top surface under a support
+    node at ``x`` is the rest offset of its bonded interface pair: the pair is unstressed
+    when the support sits ``s`` below the (elastically displaced) surface point, i.e. its
+    gap ``g = −s`` (:func:`fetrack.model.static_state.gap_load`). The settled surface is
+    thus the soil's as-built top moved by ``s`` with no stress in the soil, as a settlement
+    from consolidation or plastic strain before the track is laid; the track then rests on
+    it as far as its bending lets it follow.
+
+    Raises
+    ------
+    CaseError
+        A heave (``s > 0``) under a support.
+    NotImplementedError
+        A tension-free interface (``interface.unilateral`` or ``slab_unilateral``) under a
+        settled support: the gap would be a separation there, whose static state is not
+        solved with gaps yet.
+    """
+    from dataclasses import replace
+
+    from fetrack.model.foundation import settlement_profile
+
+    profile = settlement_profile(case)
+    assert profile is not None
+    sup = mesh.spring_group("supports")
+    x = mesh.nodes[sup.node_a, 0]
+    s = np.asarray(profile(x), dtype=np.float64)
+    if np.any(s > 1e-12):
+        i = int(np.argmax(s))
+        raise CaseError(
+            f"settlement: s = {s[i] * 1e3:.6g} mm at x = {x[i]:g} m is a heave; under a track on "
+            "a [substructure] the profile must be <= 0 (a settlement of its top)"
+        )
+    itf = cm.interface
+    settled = s < -1e-12
+    free = itf.unilateral_pairs[: s.size]
+    if np.any(settled & free):
+        raise NotImplementedError(
+            "[settlement] under tension-free interface pairs (substructure.interface."
+            "unilateral / slab_unilateral = true): not implemented (the settled gap of a "
+            "tension-free pair needs a static state with separations); use bonded pairs"
+        )
+    gap = np.asarray(itf.gap, dtype=np.float64).copy()
+    gap[: s.size] += -s
+    return replace(cm, interface=replace(itf, gap=gap))
+
+
+def _build_coupled(case: Case, mesh: TrackMesh) -> CoupledModel:
     sub = case.substructure
     assert sub is not None
     if sub.mesh is not None:

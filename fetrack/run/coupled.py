@@ -49,6 +49,7 @@ from fetrack.mesh.solid import SolidMesh
 from fetrack.model.coupled import CoupledModel
 from fetrack.model.loads import LoadSet
 from fetrack.model.model import Model
+from fetrack.model.static_state import bilateral_gap
 from fetrack.model.substructure import cell_stress
 from fetrack.run.probes import make_probes
 from fetrack.run.result import Result
@@ -210,7 +211,7 @@ def run_coupled_static(model: Model) -> Result:
     probes = make_probes(model, track_probes)
     zero = np.zeros_like(u_t)
     itf = cm.interface
-    force = itf.stiffness * (itf.soil_side(u_s) - u_t[itf.track_dofs])
+    force = itf.stiffness * (itf.soil_side(u_s) - u_t[itf.track_dofs] - bilateral_gap(cm))
     values = dict(zip(probes.names, probes.evaluate(u_t, zero, zero), strict=True))
     values.update({n: read(u_t, u_s, np.zeros_like(u_s), force) for n, read in extra.items()})
     names = tuple(p.name for p in model.case.probes)
@@ -235,7 +236,7 @@ def self_weight_values(
     state, :mod:`fetrack.run.traffic`), by probe name."""
     readers = coupled_readers(model, geostatic_settlement(model, cm))
     itf = cm.interface
-    force = itf.stiffness * (itf.soil_side(u_soil) - u_track[itf.track_dofs])
+    force = itf.stiffness * (itf.soil_side(u_soil) - u_track[itf.track_dofs] - bilateral_gap(cm))
     rest = np.zeros_like(u_soil)
     values = track_probe_values(model, u_track, skip=readers)
     values.update({n: read(u_track, u_soil, rest, force) for n, read in readers.items()})

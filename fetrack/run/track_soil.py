@@ -23,6 +23,7 @@ from fetrack.integrators.mixed_soil import TrackSoilIntegrator, TrackSoilState, 
 from fetrack.integrators.newmark import NewmarkParameters
 from fetrack.linsolve import factorize
 from fetrack.model.model import Model
+from fetrack.model.static_state import gap_load
 from fetrack.run.coupled import (
     coupled_readers,
     coupled_time_step,
@@ -90,9 +91,10 @@ def build_track_soil_system(model: Model) -> TrackSoilSystem:
     q0 = f0 = None
     with factorize(joint.stiffness, a.solver.value, symmetric=True) as fact:
         if setup is not None:
+            gap_t, gap_s = gap_load(cm)  # a settlement under bonded pairs (static_solution)
 
             def solve(rhs: FloatArray) -> FloatArray:
-                cols = [joint.join(rhs[:, 0], soil_static)]
+                cols = [joint.join(rhs[:, 0] + gap_t, soil_static + gap_s)]
                 cols += [joint.join(rhs[:, k], np.zeros(cm.n_soil)) for k in range(1, rhs.shape[1])]
                 sol = fact.solve(np.column_stack(cols))
                 return sol[: cm.track.n_dofs]
