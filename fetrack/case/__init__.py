@@ -70,7 +70,7 @@ from fetrack.case.parts import (
 from fetrack.case.paths import apply_override, resolve_path
 from fetrack.case.settlement import Settlement, SettlementShape, ShearReference
 from fetrack.case.stack import LayeredTrack, LayerJoint, StackLayer
-from fetrack.case.stress_lines import StressBound, StressLine
+from fetrack.case.stress_lines import StressBound, StressLine, WheelLoadPoint
 from fetrack.case.substructure import (
     Boundaries,
     BoundaryType,
@@ -147,6 +147,7 @@ __all__ = [
     "StackLayer",
     "StressBound",
     "StressLine",
+    "WheelLoadPoint",
     "Substructure",
     "Support",
     "Tread",
@@ -182,6 +183,7 @@ class Case(CaseModel):
     probes: tuple[Probe, ...] = ()
     envelopes: tuple[Envelope, ...] = ()
     stress_lines: tuple[StressLine, ...] = ()
+    wheel_loads: tuple[WheelLoadPoint, ...] = ()
     output: Output = Output()
     quick: dict[str, Any] | None = None
     alignment: tuple[Curve, ...] = ()
@@ -204,6 +206,16 @@ class Case(CaseModel):
                 "stress_lines: stresses are read in the layers of a [substructure]; this case "
                 "has none"
             )
+        for i, point in enumerate(self.wheel_loads):
+            if self.vehicle is None:
+                raise ValueError(f"wheel_loads[{i}] ('{point.name}'): needs a [vehicle]")
+            if not any(
+                e.quantity is Quantity.WHEEL_FORCE and e.rail == point.rail for e in self.envelopes
+            ):
+                raise ValueError(
+                    f"wheel_loads[{i}].rail = '{point.rail}': needs an envelope "
+                    f'{{ quantity = "wheel.force", rail = "{point.rail}" }} in [[envelopes]]'
+                )
         self._check_segments()
         alignment_of(self.alignment)  # curves in order, not overlapping
         self._check_names()
@@ -346,6 +358,7 @@ class Case(CaseModel):
                 )
         _check_unique("probes", [p.name for p in self.probes])
         _check_unique("stress_lines", [line.label for line in self.stress_lines])
+        _check_unique("wheel_loads", [p.name for p in self.wheel_loads])
 
     def _check_positions(self) -> None:
         x_min, x_max = self.x_range

@@ -1,4 +1,5 @@
-"""Case part ``[[stress_lines]]``: stresses along the track at a depth in a named layer.
+"""Case parts ``[[stress_lines]]`` (stresses along the track at a depth in a named layer) and
+``[[wheel_loads]]`` (the wheel load at named points).
 
 Each line samples the substructure's hex8 stresses in one material (a layer of the
 segments or ``[substructure]``, or a physical group of ``substructure.mesh``) at ``depth``
@@ -13,7 +14,7 @@ or tension (``"tension"``: max of σ_zz) against it.
 from __future__ import annotations
 
 from enum import StrEnum
-from typing import Annotated, Self
+from typing import Annotated, Literal, Self
 
 from pydantic import Field, model_validator
 
@@ -51,3 +52,15 @@ class StressLine(CaseModel):
     def label(self) -> str:
         """The line's name (default ``<layer>@<depth>m``)."""
         return self.name if self.name else f"{self.layer}@{self.depth:g}m"
+
+
+class WheelLoadPoint(CaseModel):
+    """``[[wheel_loads]]``: the wheel load at a named position along the track, read from
+    the ``wheel.force`` envelope of ``rail`` (which the case must ask for) at the rail node
+    nearest ``x``; ``static`` (N, optional) the reference static wheel load of the changes
+    (default each wheel's static load in the model)."""
+
+    name: Annotated[str, Field(min_length=1)]
+    x: FiniteFloat
+    rail: Literal["left", "right"] = "left"
+    static: PositiveFloat | None = None

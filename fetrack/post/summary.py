@@ -9,6 +9,7 @@ import numpy as np
 from fetrack import __version__
 from fetrack.post.limits import check_limits
 from fetrack.post.transition import SegmentStatistics, result_segments, transition_summary
+from fetrack.post.wheel_points import wheel_load_points
 from fetrack.run.result import Result
 
 
@@ -59,6 +60,9 @@ def summary(result: Result) -> dict[str, Any]:
             "failed": [c["name"] for c in lines if c["passed"] is False],
             "zero": "self-weight state (the stresses the loads add)",
         }
+    wheel_points = wheel_load_points(result)
+    if wheel_points:
+        out["wheel_loads"] = wheel_points
     extra = transition_summary(result)  # per-segment rail displacement (rail.uz envelope)
     if extra:
         out["metrics"] = {**out.get("metrics", {}), **extra.pop("metrics")}
