@@ -147,11 +147,11 @@ __all__ = [
     "StackLayer",
     "StressBound",
     "StressLine",
-    "WheelLoadPoint",
     "Substructure",
     "Support",
     "Tread",
     "Vehicle",
+    "WheelLoadPoint",
 ]
 
 _GAP_TOL = 1e-9
