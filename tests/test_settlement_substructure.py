@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from verification_report import VerificationRecorder
 
 from fetrack.case import Case
 from fetrack.errors import CaseError
@@ -100,7 +101,7 @@ def user_mesh(tmp_path_factory: pytest.TempPathFactory) -> str:
 
 @pytest.mark.parametrize("where", ["layered", "user mesh"])
 def test_uniform_and_linear_settlements_move_the_track_rigidly(
-    where: str, user_mesh: str, tmp_path: Path
+    where: str, user_mesh: str, tmp_path: Path, verification: VerificationRecorder
 ) -> None:
     sub, layers = (GENERATED, LAYERS) if where == "layered" else (user_mesh, "")
     level = _run(sub, layers)
@@ -109,9 +110,33 @@ def test_uniform_and_linear_settlements_move_the_track_rigidly(
     ramp_file = tmp_path / "ramp.csv"
     ramp_file.write_text("x [m],z [mm]\n-1.0,0.0\n10.0,-11.0\n")
     ramp = _run(sub, layers, f'[settlement]\nshape = "csv"\nfile = "{ramp_file}"\n')
+    err = 0.0
     for name, x in X.items():
-        assert uniform[name] - level[name] == pytest.approx(-0.01, abs=1e-11)
-        assert ramp[name] - level[name] == pytest.approx(-1e-3 * (x + 1.0), abs=1e-11)
+        assert uniform[name] - level[name] == pytest.approx(-0.01, rel=0.0, abs=1e-11)
+        assert ramp[name] - level[name] == pytest.approx(-1e-3 * (x + 1.0), rel=0.0, abs=1e-11)
+        err = max(
+            err,
+            abs(uniform[name] - level[name] + 0.01),
+            abs(ramp[name] - level[name] + 1e-3 * (x + 1.0)),
+        )
+    if where == "layered":
+        verification.record(
+            component="[settlement] under a track on the substructure (layered mesher)",
+            reference="rigid-body kinematics: the track moves by s(x), uniform and linear s",
+            quantity="rail displacement change minus s(x) at three points, layered mesher",
+            measured_error=err,
+            tolerance=1e-11,
+            unit="m",
+        )
+    else:
+        verification.record(
+            component="[settlement] under a track on the substructure (user mesh, area tie)",
+            reference="rigid-body kinematics: the track moves by s(x), uniform and linear s",
+            quantity="rail displacement change minus s(x) at three points, user mesh",
+            measured_error=err,
+            tolerance=1e-11,
+            unit="m",
+        )
     for name in ("interface", "soil_stress"):
         scale = abs(level[name])
         assert uniform[name] == pytest.approx(level[name], abs=1e-9 * scale)

@@ -125,14 +125,20 @@ def test_interface_stress_against_burmister(
     assert np.all(np.abs(err_stiff) < 0.03) and np.all(np.abs(err_soft) < 0.03)
     # measured +0.47 % / −0.53 % on the axis: guard against regressions
     assert abs(err_stiff[0]) < 0.01 and abs(err_soft[0]) < 0.01
-    for side, err in (("stiff layer, depth 1 m", err_stiff), ("soft layer, depth 0", err_soft)):
-        verification.record(
-            component="stress lines in a named layer (hex8 soil, static)",
-            reference="Burmister two-layer solution (Hankel transform, bonded, rigid base)",
-            quantity=f"σ_zz at the interface, r = 0–1.5 a, read in the {side}",
-            measured_error=float(np.max(np.abs(err))),
-            tolerance=0.03,
-        )
+    verification.record(
+        component="stress lines in a named layer (hex8 soil, static)",
+        reference="Burmister two-layer solution (Hankel transform, bonded, rigid base)",
+        quantity="σ_zz at the interface, r = 0–1.5 a, read in the stiff layer at depth 1 m",
+        measured_error=float(np.max(np.abs(err_stiff))),
+        tolerance=0.03,
+    )
+    verification.record(
+        component="stress lines in a named layer (hex8 soil, static)",
+        reference="Burmister two-layer solution (Hankel transform, bonded, rigid base)",
+        quantity="σ_zz at the interface, r = 0–1.5 a, read in the soft layer at depth 0",
+        measured_error=float(np.max(np.abs(err_soft))),
+        tolerance=0.03,
+    )
     # without the interpolation the stiff cell's face value is far off (first-order error)
     col = np.flatnonzero(
         (np.abs(mesh.nodes[mesh.cells[:, 0], 0]) < 1e-12)
