@@ -134,6 +134,15 @@ def test_bad_stress_line_exit_2(tmp_path: Path) -> None:
     path = tmp_path / "bad.toml"
     path.write_text(CASE.format(lines='[[stress_lines]]\nlayer = "ballast"\ndepth = 0.5'))
     assert cli.main(["run", str(path), "--out", str(tmp_path / "o"), "--no-plots"]) == 2
+    assert cli.main(["check", str(path)]) == 2  # found before any run
+
+
+def test_cli_prints_the_check(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "good.toml"
+    path.write_text(CASE.format(lines=LINES.format(allowable=1e3)))
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "o"), "--no-plots"]) == 0
+    out = capsys.readouterr().out
+    assert "STRESS subsoil top max compression" in out and "> 0.001 MPa (EXCEEDED)" in out
 
 
 def test_negative_depth_refused() -> None:

@@ -310,6 +310,10 @@ def _run_into(
         for check in summary.get("limits", {}).get("checked", []):
             if check["exceeded"]:
                 print(format_exceedance(check))
+        for line in summary.get("stress_lines", {}).get("checked", []):
+            if line["check"] is not None:
+                word = "ok" if line["passed"] else "EXCEEDED"
+                print(f"  STRESS {line['check']} ({word})")
         if result.frequencies is not None:
             freqs = ", ".join(f"{f:.2f}" for f in result.frequencies[:10])
             print(f"  frequencies [Hz]: {freqs}")

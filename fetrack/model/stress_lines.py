@@ -189,9 +189,11 @@ def _weights(z_mid: FloatArray, zp: float) -> tuple[list[int], list[float]]:
     n = min(k, 3)
     if n == 1:
         return [0], [1.0]
-    # the window of n consecutive cells centred on the mid-height nearest zp
-    centre = int(np.clip(np.argmin(np.abs(z_mid - zp)), (n - 1) // 2, k - 1 - (n - 1) // 2))
-    idx = list(range(centre - (n - 1) // 2, centre - (n - 1) // 2 + n))
+    if n == 2:
+        idx = [0, 1]
+    else:  # the three consecutive cells centred on the mid-height nearest zp
+        centre = int(np.clip(np.argmin(np.abs(z_mid - zp)), 1, k - 2))
+        idx = [centre - 1, centre, centre + 1]
     zs = z_mid[idx]
     w = []
     for a in range(n):

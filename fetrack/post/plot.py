@@ -291,6 +291,8 @@ def plot_stress_line(
         label = f"allowable {s.allowable * mpa:.3g} MPa" + (f" ({s.source})" if s.source else "")
         ax.axhline(sign * s.allowable * mpa, color="k", ls="-.", lw=1.0, label=label)
     ax.set_xlabel("x [m]")
+    if line.x.size > 1:
+        ax.set_xlim(float(line.x.min()), float(line.x.max()))
     ax.set_ylabel("stress [MPa], compression positive")
     ax.set_title(
         f"{result.case.name}: {s.layer} at depth {s.depth:g} m, y = {s.y:g} m "

@@ -3,7 +3,8 @@
 ``fetrack check`` and ``fetrack run`` (before the analysis) call :func:`check_model`, so that
 a probe or an envelope that cannot be read from the model (a ``sleeper.uz`` probe over a rigid
 base, a soil probe outside the mesh, an ``interface.force`` probe where the track does not
-stand on the substructure) is refused by both, with the same message, before the run.
+stand on the substructure, a stress line in a layer the mesh lacks or below its bottom) is
+refused by both, with the same message, before the run.
 """
 
 from __future__ import annotations
@@ -23,6 +24,10 @@ def check_model(model: Model) -> None:
         Naming the probe or envelope and why the model cannot give it.
     """
     case = model.case
+    if case.stress_lines:
+        from fetrack.run.stress_lines import StressLineTracker
+
+        StressLineTracker(model)  # the layer, depth and x range of every line
     if model.soil is not None:
         # locate every soil load and probe in the block or mesh
         model.soil.load_points  # noqa: B018
