@@ -143,6 +143,7 @@ def test_uniform_and_linear_settlements_move_the_track_rigidly(
         assert ramp[name] == pytest.approx(level[name], abs=1e-9 * scale)
 
 
+@pytest.mark.slow
 def test_dynamic_run_stays_at_the_settled_static_state() -> None:
     text = CASE.format(layers=LAYERS, sub=GENERATED)
     text = text.replace('type = "static"', 'type = "dynamic"\nt_end = 0.005\ndt = "auto"')

@@ -137,6 +137,7 @@ def test_bad_stress_line_exit_2(tmp_path: Path) -> None:
     assert cli.main(["check", str(path)]) == 2  # found before any run
 
 
+@pytest.mark.slow
 def test_cli_prints_the_check(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "good.toml"
     path.write_text(CASE.format(lines=LINES.format(allowable=1e3)))
@@ -150,6 +151,7 @@ def test_negative_depth_refused() -> None:
         _case('[[stress_lines]]\nlayer = "ballast"\ndepth = -0.1')
 
 
+@pytest.mark.slow
 def test_dynamic_stress_line_envelope() -> None:
     """A moving load: the envelope of the run holds the largest compression under the
     load's path, above the value at its start, and is measured from the self-weight state

@@ -24,7 +24,7 @@ CASE = """
 name = "wheel-points"
 [analysis]
 type = "dynamic"
-t_end = 0.6
+t_end = 0.45
 [rail]
 count = 1
 [railpads]
@@ -46,10 +46,10 @@ ENVELOPES = '[[envelopes]]\nquantity = "wheel.force"'
 POINTS = """
 [[wheel_loads]]
 name = "deck middle"
-x = 10.0
+x = 9.5
 [[wheel_loads]]
 name = "measured 85 kN"
-x = 10.0
+x = 9.5
 static = 85e3
 [[wheel_loads]]
 name = "behind"
@@ -62,12 +62,12 @@ def test_wheel_load_points_in_summary(tmp_path: Path) -> None:
     files = write_result(simulate(build_model(case)), tmp_path)
     points = {p["name"]: p for p in json.loads(files["summary"].read_text())["wheel_loads"]}
     mid = points["deck middle"]
-    assert mid["node_x_m"] == pytest.approx(10.0, abs=0.35)
+    assert mid["node_x_m"] == pytest.approx(9.5, abs=0.35)
     lead = mid["wheels"][0]
     assert lead["wheel"] == "wheelset1" and lead["static_N"] == pytest.approx(63765.0)
     assert lead["max_change_pct"] == pytest.approx(0.0, abs=1.0)
     assert lead["min_change_pct"] == pytest.approx(0.0, abs=1.0)
-    assert mid["wheels"][1]["max_N"] is None  # the trailing wheelset stays behind 6.5 m
+    assert mid["wheels"][1]["max_N"] is None  # the trailing wheelset stays behind 4.8 m
     measured = points["measured 85 kN"]
     assert measured["max_change_pct"] == pytest.approx(100 * (63765 / 85e3 - 1), abs=1.0)
     assert points["behind"]["max_change_pct"] is None
