@@ -70,6 +70,7 @@ from fetrack.case.parts import (
 from fetrack.case.paths import apply_override, resolve_path
 from fetrack.case.settlement import Settlement, SettlementShape, ShearReference
 from fetrack.case.stack import LayeredTrack, LayerJoint, StackLayer
+from fetrack.case.stress_lines import StressBound, StressLine, WheelLoadPoint
 from fetrack.case.substructure import (
     Boundaries,
     BoundaryType,
@@ -144,10 +145,13 @@ __all__ = [
     "SolverName",
     "StableStepMethod",
     "StackLayer",
+    "StressBound",
+    "StressLine",
     "Substructure",
     "Support",
     "Tread",
     "Vehicle",
+    "WheelLoadPoint",
 ]
 
 _GAP_TOL = 1e-9
@@ -178,6 +182,8 @@ class Case(CaseModel):
     loads: tuple[Load, ...] = ()
     probes: tuple[Probe, ...] = ()
     envelopes: tuple[Envelope, ...] = ()
+    stress_lines: tuple[StressLine, ...] = ()
+    wheel_loads: tuple[WheelLoadPoint, ...] = ()
     output: Output = Output()
     quick: dict[str, Any] | None = None
     alignment: tuple[Curve, ...] = ()
@@ -195,6 +201,21 @@ class Case(CaseModel):
                 "settlement: a foundation settlement acts under a track; this case has no "
                 "[[segments]]"
             )
+        if self.stress_lines and self.substructure is None:
+            raise ValueError(
+                "stress_lines: stresses are read in the layers of a [substructure]; this case "
+                "has none"
+            )
+        for i, point in enumerate(self.wheel_loads):
+            if self.vehicle is None:
+                raise ValueError(f"wheel_loads[{i}] ('{point.name}'): needs a [vehicle]")
+            if not any(
+                e.quantity is Quantity.WHEEL_FORCE and e.rail == point.rail for e in self.envelopes
+            ):
+                raise ValueError(
+                    f"wheel_loads[{i}].rail = '{point.rail}': needs an envelope "
+                    f'{{ quantity = "wheel.force", rail = "{point.rail}" }} in [[envelopes]]'
+                )
         self._check_segments()
         alignment_of(self.alignment)  # curves in order, not overlapping
         self._check_names()
@@ -336,6 +357,8 @@ class Case(CaseModel):
                     f"{sorted(RAIL_SECTIONS)} or a table of constants"
                 )
         _check_unique("probes", [p.name for p in self.probes])
+        _check_unique("stress_lines", [line.label for line in self.stress_lines])
+        _check_unique("wheel_loads", [p.name for p in self.wheel_loads])
 
     def _check_positions(self) -> None:
         x_min, x_max = self.x_range

@@ -26,6 +26,7 @@ track's) would settle the rail over it by half a millimetre before any train.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time as _time
 from collections.abc import Callable, Mapping
@@ -48,11 +49,13 @@ from fetrack.mesh.solid import SolidMesh
 from fetrack.model.coupled import CoupledModel
 from fetrack.model.loads import LoadSet
 from fetrack.model.model import Model
+from fetrack.model.static_state import bilateral_gap
 from fetrack.model.substructure import cell_stress
 from fetrack.run.probes import make_probes
 from fetrack.run.result import Result
 from fetrack.run.static import static_result
 from fetrack.run.step_bound import coupled_run_bound
+from fetrack.run.stress_lines import StressLineTracker
 from fetrack.run.time_grid import TimeGrid
 from fetrack.run.track_load import track_force
 from fetrack.run.traffic import ProbeZero, track_probe_values
@@ -197,6 +200,7 @@ def run_coupled_static(model: Model) -> Result:
         f_t = f_t + cm.track.gravity
     u_t, u_s, _ = cm.static_solution(f_t, soil_static)
     sw_values = None
+    sw_s = None
     if model.case.analysis.gravity and any(
         p.reference is ProbeReference.TRAFFIC for p in model.case.probes
     ):
@@ -207,7 +211,7 @@ def run_coupled_static(model: Model) -> Result:
     probes = make_probes(model, track_probes)
     zero = np.zeros_like(u_t)
     itf = cm.interface
-    force = itf.stiffness * (itf.soil_side(u_s) - u_t[itf.track_dofs])
+    force = itf.stiffness * (itf.soil_side(u_s) - u_t[itf.track_dofs] - bilateral_gap(cm))
     values = dict(zip(probes.names, probes.evaluate(u_t, zero, zero), strict=True))
     values.update({n: read(u_t, u_s, np.zeros_like(u_s), force) for n, read in extra.items()})
     names = tuple(p.name for p in model.case.probes)
@@ -215,7 +219,14 @@ def run_coupled_static(model: Model) -> Result:
     reference = ProbeZero.from_values(model.case, names, sw_values)
     info = {"n_solid_dofs": cm.n_soil, "n_interface_pairs": int(cm.interface.n_pairs)}
     row = np.array([values[n] for n in names])
-    return static_result(model, names, units, row, reference, start, info)
+    result = static_result(model, names, units, row, reference, start, info)
+    if not model.case.stress_lines:
+        return result
+    if sw_s is None and model.case.analysis.gravity:
+        sw_s = cm.static_solution(cm.track.gravity, soil_static)[1]
+    lines = StressLineTracker(model, sw_s)
+    lines.update(u_s)
+    return dataclasses.replace(result, stress_lines=lines.envelopes())
 
 
 def self_weight_values(
@@ -225,7 +236,7 @@ def self_weight_values(
     state, :mod:`fetrack.run.traffic`), by probe name."""
     readers = coupled_readers(model, geostatic_settlement(model, cm))
     itf = cm.interface
-    force = itf.stiffness * (itf.soil_side(u_soil) - u_track[itf.track_dofs])
+    force = itf.stiffness * (itf.soil_side(u_soil) - u_track[itf.track_dofs] - bilateral_gap(cm))
     rest = np.zeros_like(u_soil)
     values = track_probe_values(model, u_track, skip=readers)
     values.update({n: read(u_track, u_soil, rest, force) for n, read in readers.items()})

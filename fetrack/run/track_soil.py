@@ -23,6 +23,7 @@ from fetrack.integrators.mixed_soil import TrackSoilIntegrator, TrackSoilState, 
 from fetrack.integrators.newmark import NewmarkParameters
 from fetrack.linsolve import factorize
 from fetrack.model.model import Model
+from fetrack.model.static_state import gap_load
 from fetrack.run.coupled import (
     coupled_readers,
     coupled_time_step,
@@ -46,6 +47,8 @@ class TrackSoilSystem(MixedSystem[TrackSoilState]):
     refactorisation and lift-off counts in the run's ``info``."""
 
     integrator: TrackSoilIntegrator
+
+    soil_self_weight: FloatArray | None = None
 
     def __init__(self, *args: Any, timing: dict[str, float], **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
@@ -88,9 +91,10 @@ def build_track_soil_system(model: Model) -> TrackSoilSystem:
     q0 = f0 = None
     with factorize(joint.stiffness, a.solver.value, symmetric=True) as fact:
         if setup is not None:
+            gap_t, gap_s = gap_load(cm)  # a settlement under bonded pairs (static_solution)
 
             def solve(rhs: FloatArray) -> FloatArray:
-                cols = [joint.join(rhs[:, 0], soil_static)]
+                cols = [joint.join(rhs[:, 0] + gap_t, soil_static + gap_s)]
                 cols += [joint.join(rhs[:, k], np.zeros(cm.n_soil)) for k in range(1, rhs.shape[1])]
                 sol = fact.solve(np.column_stack(cols))
                 return sol[: cm.track.n_dofs]
@@ -159,7 +163,7 @@ def build_track_soil_system(model: Model) -> TrackSoilSystem:
         ],
     )
     sw_values = self_weight_values(model, cm, *self_weight[:2]) if self_weight is not None else None
-    return TrackSoilSystem(
+    system = TrackSoilSystem(
         grid,
         initial,
         probes,
@@ -177,3 +181,6 @@ def build_track_soil_system(model: Model) -> TrackSoilSystem:
         },
         timing=timing,
     )
+    # the stress lines' zero (fetrack.run.stress_lines), as the track's envelopes'
+    system.soil_self_weight = self_weight[1] if self_weight is not None else None
+    return system
