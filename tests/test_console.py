@@ -43,13 +43,15 @@ def test_run_prints_stages_total_every_file_and_peaks_in_mm_and_kn(
     out = tmp_path / "run"
     assert cli.main(["run", str(_short_moving_case(tmp_path)), "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    times = {
-        m[1]: float(m[2])
-        for m in re.finditer(r"^(build|analysis|outputs|plots|total)\s+([\d.]+) s", text, re.M)
-    }
+    # format_seconds prints 0.1 s below 10 s, whole seconds above (a loaded machine gets there)
+    pattern = r"^(build|analysis|outputs|plots|total)\s+(?:(\d+) min )?([\d.]+) s"
+    times, halves = {}, {}
+    for m in re.finditer(pattern, text, re.M):
+        times[m[1]] = 60 * float(m[2] or 0) + float(m[3])
+        halves[m[1]] = 0.05 if "." in m[3] else 0.5
     assert set(times) == {"build", "analysis", "outputs", "plots", "total"}, text
     stages = sum(v for k, v in times.items() if k != "total")
-    assert times["total"] >= stages - 0.25  # each printed to 0.1 s
+    assert times["total"] >= stages - sum(halves.values()) - 1e-9, text
     assert re.search(r"^analysis\s+[\d.]+ s\s+\([\d,]+ steps, [\d.]+ ms per step\)", text, re.M)
     # every file in the folder was written by this run, and every one is reported
     on_disk = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
