@@ -19,11 +19,11 @@ miss by 2.3 mm, docs/seed-003.md). Compared:
 - the rail's vertical displacement at the seats, settled state (within 5 %, the issue's figure;
   measured 0.14 % of its 10.1 mm peak);
 - the fastener forces due to the settlement (settled minus unsettled state, which removes the
-  3D model's ±0.4 kN self-weight pattern at the slab ends) with the beam model's seats at their
-  own positions (``stack.element_length`` = 0.078 m, so that no seat is moved onto a slab end or
-  a bearing): 3 % of the peak (measured 0.8 %). With the example's 0.3125 m the seats within
-  0.078 m of a slab end or bearing are moved there and the forces differ by up to 16 % of
-  the peak (reported in docs/seed-003.md, not asserted);
+  3D model's ±0.4 kN self-weight pattern at the slab ends) with the example's
+  ``stack.element_length`` = 0.3125 m: 3 % of the peak (measured 1.1 %), and their tension and
+  compression peaks each within 3 % (measured +0.8 % / +1.1 %). The seats 3.5–78 mm from a slab
+  end or a bearing are nodes of the slab alone (fetrack.mesh.stack); before, they were moved
+  onto the slab end or bearing and the peaks came out 14 % / 12 % high;
 - the reactions: the 3D model's bearings and rail ends carry its weight counted by hand (to
   round-off), and each support's reaction in the two models.
 
@@ -196,10 +196,10 @@ def test_rail_profile_against_the_solid_model(verification):
 
 
 def test_fastener_forces_against_the_solid_model(verification):
-    """Settlement-induced fastener forces, the beam model's seats where they are."""
-    fine = 0.078125
+    """Settlement-induced fastener forces with the example's 0.3125 m stack elements, the
+    seats near slab ends and bearings at their own positions."""
     f3 = solid(SETTLEMENT).pad_force - solid(0.0).pad_force
-    fb = beam(SETTLEMENT, fine)["force"] - beam(0.0, fine)["force"]
+    fb = beam(SETTLEMENT)["force"] - beam(0.0)["force"]
     peak = float(np.max(np.abs(f3)))
     assert peak > 4e3  # kN-level tension and compression around the settled support
     error = float(np.max(np.abs(fb - f3)) / peak)
@@ -211,6 +211,33 @@ def test_fastener_forces_against_the_solid_model(verification):
         measured_error=error,
         tolerance=0.03,
     )
+    peaks = max(abs(fb.min() / f3.min() - 1), abs(fb.max() / f3.max() - 1))
+    assert peaks < 0.03
+    verification.record(
+        component="settled bridge against a 3D model (seed 003)",
+        reference="3D model of hexahedra (girders, base, mortar, slabs), rail beams",
+        quantity="tension and compression peaks of those forces, relative error",
+        measured_error=float(peaks),
+        tolerance=0.03,
+    )
+
+
+def test_every_seat_bears_at_its_own_position():
+    """The pads' lower nodes sit at their seats' x (the seats 3.5 mm to 78 mm from a slab end
+    or bearing included), except seats in a slab joint or in the 0.1 m gap between girders,
+    which bear on the nearest slab end (at most half the gap away)."""
+    case = Case.from_toml(EXAMPLE).with_values({"probes": []})
+    mesh = build_model(case).mesh
+    assert mesh is not None
+    pads = mesh.spring_group("railpads")
+    moved = np.abs(mesh.nodes[pads.node_b, 0] - pads.x)
+    assert np.count_nonzero(moved > 1e-9) == np.count_nonzero(moved > 1e-6)
+    assert np.max(moved) <= 0.05 + 1e-9
+    # the old rule moved the seats within 0.078 m of a bearing onto it: six on this bridge
+    bearings = mesh.spring_group("bearings:bridge").x
+    near = np.min(np.abs(pads.x[:, None] - bearings[None, :]), axis=1) < 0.078
+    assert np.count_nonzero(near) == 6
+    assert np.all(moved[near] < 1e-9)
 
 
 @pytest.mark.slow

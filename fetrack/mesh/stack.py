@@ -8,9 +8,12 @@ All layers over a base piece share one set of grid lines (every seat, every piec
 point the base asks for, e.g. the bearings, at most ``element_length`` apart), so a node of a
 layer has a node of the layer beneath at the same x. The continuous spring layer under a layer
 (``below``: N/m², N s/m²) becomes a spring–dashpot at each of its nodes with the node's
-tributary length within its piece. A rail seat bears on the nearest node of the top layer (a
-seat that falls in a joint on the nearest piece end; a seat within ``SEAT_SNAP ×
-element_length`` of a piece end or a bearing on that node, which keeps sliver elements out).
+tributary length within its piece. A rail seat bears on a node of the top layer at its own x
+(a seat that falls in a joint on the nearest piece end). A seat within ``SEAT_SNAP ×
+element_length`` of a piece end or a bearing is a node of the top layer only, between its
+grid lines: the layers beneath and the girder, whose sliver elements would make the matrix
+ill-conditioned, keep their grid (and the spring layers stay lumped on it); only a seat within
+``SEAT_MERGE`` (2 mm) of a grid line bears on that line's node.
 
 Off a bridge (:class:`StackOnBed`) the bottom layer rests on its ``below`` layer to the ground
 or, without it, on the segment's elastic bed (``segments[i].support``, N/m³ over the layer's
@@ -41,10 +44,16 @@ from fetrack.mesh.parts import (
 from fetrack.mesh.support import SeatLayout, SupportParts, elastic_bed
 
 SEAT_SNAP = 0.25
-"""A seat closer than this fraction of ``element_length`` to a piece end or a bearing bears on
-that node instead of a node of its own."""
+"""A seat closer than this fraction of ``element_length`` to a piece end or a bearing is a node
+of the top layer only: the layers beneath and the girder get no grid line there (a sliver
+element in the girder makes the stiffness matrix ill-conditioned: relative residuals ~1e-5 with
+3 mm slivers)."""
+SEAT_MERGE = 0.002
+"""A seat closer than this (m) to a grid line bears on that line's node of the top layer (a
+slab sliver shorter than this would cost the stiffness matrix its conditioning)."""
 
 __all__ = [
+    "SEAT_MERGE",
     "SEAT_SNAP",
     "StackBottom",
     "StackOnBed",
@@ -160,6 +169,12 @@ def build_stack(
         near = np.min(np.abs(inside[:, None] - fixed[None, :]), axis=1, initial=np.inf)
         apart = inside[near >= SEAT_SNAP * stack.element_length]
         xs = grid_lines(a, b, stack.element_length, np.concatenate([apart, fixed]))
+        # the seats near a piece end or a bearing are nodes of the top layer alone (at their
+        # own x), the slivers there confined to that layer; a seat within SEAT_MERGE of a
+        # grid line bears on it
+        close = inside[near < SEAT_SNAP * stack.element_length]
+        gap = np.min(np.abs(close[:, None] - xs[None, :]), axis=1, initial=np.inf)
+        extra = close[gap >= SEAT_MERGE]
         ids = np.full((n_layers, xs.size), -1, dtype=np.int64)
         bottom: list[tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]] = []
         for i in range(n_layers - 1, -1, -1):
@@ -169,8 +184,14 @@ def build_stack(
                 z = np.full(x.size, SLEEPER_Z * (1 + i))
                 new = nodes.add_nodes(np.column_stack([x, np.zeros(x.size), z]))
                 ids[i, idx] = new
-                conn[i].append(np.column_stack([new[:-1], new[1:]]))
                 trib = tributary(x)
+                line = new
+                if i == 0:
+                    own = np.sort(extra[(extra > p0 + TOL) & (extra < p1 - TOL)])
+                    line = _with_seat_nodes(nodes, new, x, own, float(z[0]))
+                    top_nodes.append(line[np.isin(line, new, invert=True)])
+                    top_x.append(own)
+                conn[i].append(np.column_stack([line[:-1], line[1:]]))
                 if i == n_layers - 1:
                     bottom.append((new, x, trib))
                     continue
@@ -212,6 +233,23 @@ def build_stack(
         for y in layout.rail_y:
             parts.seat_nodes[(int(s), float(y))] = node
     return bottoms
+
+
+def _with_seat_nodes(
+    nodes: NodeBuilder,
+    line: NDArray[np.int64],
+    x: NDArray[np.float64],
+    seats: NDArray[np.float64],
+    z: float,
+) -> NDArray[np.int64]:
+    """The nodes ``line`` ``(n,)`` at ``x`` of a top-layer piece with new nodes at ``seats``
+    ``(k,)`` (m) inserted in order: ``(n + k,)`` node indices along the piece. The seat nodes
+    carry no spring to the layer beneath (its springs stay lumped on the grid lines)."""
+    if seats.size == 0:
+        return line
+    added = nodes.add_nodes(np.column_stack([seats, np.zeros(seats.size), np.full(seats.size, z)]))
+    order = np.argsort(np.concatenate([x, seats]), kind="stable")
+    return np.concatenate([line, added])[order]
 
 
 class StackOnBed:
