@@ -19,6 +19,7 @@ more than it bounces.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,7 @@ from numpy.typing import NDArray
 from scipy.signal import StateSpace, lsim
 
 from fetrack.case import Case
+from fetrack.errors import CaseError
 from fetrack.model import build_model
 from fetrack.run import simulate
 
@@ -83,12 +85,20 @@ file = "{csv}"
 [[probes]]
 name = "body"
 quantity = "carbody.az"
+[[probes]]
+name = "front"
+quantity = "carbody.az"
+offset = {LC}
+[[probes]]
+name = "rear"
+quantity = "carbody.az"
+offset = {-LC}
 """
 
 
-def rigid_wheel_car(t: FloatArray) -> FloatArray:
-    """Carbody centre acceleration (m/s², z up) of the six body DOFs, the wheels on the
-    profile, from rest at the static state."""
+def rigid_wheel_car(t: FloatArray, offset: float = 0.0) -> FloatArray:
+    """Carbody acceleration (m/s², z up) at the point ``offset`` m ahead of its centre, of
+    the six body DOFs, the wheels on the profile, from rest at the static state."""
     n = 6  # zc, pitch_c, z1, pitch_1, z2, pitch_2; a point a m ahead moves z − a·pitch
     mass = np.diag([MC, JC, MT, JT, MT, JT])
     K, C = np.zeros((n, n)), np.zeros((n, n))
@@ -113,7 +123,9 @@ def rigid_wheel_car(t: FloatArray) -> FloatArray:
     h = 1e-4
     heights = profile(x)
     rates = SPEED * (profile(x + h) - profile(x - h)) / (2 * h)
-    system = StateSpace(a_mat, b_mat, a_mat[n : n + 1], b_mat[n : n + 1])
+    point = np.zeros(2 * n)
+    point[[n, n + 1]] = (1.0, -offset)  # z̈ − offset θ̈
+    system = StateSpace(a_mat, b_mat, point @ a_mat[None, :, :], point @ b_mat[None, :, :])
     _, y, _ = lsim(system, np.hstack([heights, rates]), t)
     return np.asarray(y, dtype=np.float64).ravel()
 
@@ -170,6 +182,37 @@ def test_carbody_acceleration_against_the_rigid_wheel_car(run, verification):
         measured_error=error,
         tolerance=0.02,
     )
+
+
+def test_carbody_acceleration_above_the_bogies(run, verification):
+    """``carbody.az`` with ``offset`` = ± the bogie half distance: the points above the bogies,
+    ``z̈ ∓ l_c θ̈``, within 2 % of the reference's peak (about 0.05 g: the pitch the 24.7 m
+    wave excites makes them 2.5 times the centre's)."""
+    t = np.asarray(run.time, dtype=np.float64)
+    errors = []
+    for name, offset in (("front", LC), ("rear", -LC)):
+        ref = rigid_wheel_car(t, offset)
+        peak = float(np.abs(ref).max())
+        assert peak > 2 * float(np.abs(rigid_wheel_car(t)).max())
+        errors.append(float(np.abs(np.asarray(run.probe(name)) - ref).max() / peak))
+    print(errors)
+    assert max(errors) < 0.02
+    verification.record(
+        component="CRH3 preset: carbody acceleration over a long-wave profile (seed 003)",
+        reference="rigid-wheel 6-DOF car (scipy lsim), written from the published values",
+        quantity="carbody.az with offset = ±l_c (above the bogies), error / peak",
+        measured_error=max(errors),
+        tolerance=0.02,
+    )
+
+
+def test_offset_is_refused_where_it_means_nothing(tmp_path):
+    """``offset`` on a probe other than ``carbody.az`` is an error naming the field."""
+    csv = tmp_path / "profile.csv"
+    np.savetxt(csv, [[0.0, 0.0], [100.0, 0.0]], delimiter=",", header="x [m], z [m]", comments="")
+    rail = case_text(csv) + '[[probes]]\nname = "r"\nquantity = "rail.uz"\nx = 30.0\noffset = 1.0\n'
+    with pytest.raises(CaseError, match=re.escape("offset = 1.0 is only used by 'carbody.az'")):
+        Case.from_toml_string(rail)
 
 
 def test_closed_form_steady_state_is_what_the_reference_tends_to():

@@ -175,7 +175,8 @@ class Probe(CaseModel):
     Track quantities use ``x`` and ``rail``; soil quantities use ``(x, y, z)`` with ``z``
     defaulting to the top surface; wheel quantities name a ``wheel`` of the vehicle;
     ``carbody.az`` reads the carbody of car ``car`` of a consist (from 1, front to back;
-    default 1, the leading car).
+    default 1, the leading car) at the point ``offset`` m ahead of its centre (default 0, the
+    centre; e.g. the bogie half distance: above the front bogie), ``z̈ − offset · θ̈_pitch``.
     ``reference``: ``absolute`` (default, self-weight included) or ``traffic`` (relative to
     the self-weight state, as the envelopes), see :mod:`fetrack.run.traffic`.
     """
@@ -188,6 +189,7 @@ class Probe(CaseModel):
     z: FiniteFloat | None = None
     wheel: str | None = None
     car: Annotated[int, Field(ge=1)] | None = None
+    offset: FiniteFloat | None = None
     reference: ProbeReference = ProbeReference.ABSOLUTE
 
     @model_validator(mode="after")
@@ -198,6 +200,11 @@ class Probe(CaseModel):
         if self.car is not None and self.quantity is not Quantity.CARBODY_AZ:
             raise ValueError(
                 f"car = {self.car} is only used by 'carbody.az', not by '{self.quantity.value}'"
+            )
+        if self.offset is not None and self.quantity is not Quantity.CARBODY_AZ:
+            raise ValueError(
+                f"offset = {self.offset} is only used by 'carbody.az' (m ahead of the carbody "
+                f"centre), not by '{self.quantity.value}'"
             )
         if self.wheel is None and self.quantity in WHEEL_QUANTITIES:
             raise ValueError(

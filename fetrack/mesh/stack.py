@@ -164,8 +164,8 @@ def build_stack(
             pieces[i] = [q for p in pieces[i + 1] for q in lay_pieces(*p, lay.length, lay.joint)]
         fixed = np.concatenate([[e for row in pieces for p in row for e in p], more])
         inside = seats[(seats >= a - TOL) & (seats <= b + TOL)]
-        # a seat close to a piece end or a bearing bears on that node: a sliver element there
-        # would make the stiff layers' (and the girder's) matrix needlessly ill-conditioned
+        # a seat close to a piece end or a bearing is no grid line: a sliver element there
+        # would make the stiff layers' (and the girder's) matrix ill-conditioned
         near = np.min(np.abs(inside[:, None] - fixed[None, :]), axis=1, initial=np.inf)
         apart = inside[near >= SEAT_SNAP * stack.element_length]
         xs = grid_lines(a, b, stack.element_length, np.concatenate([apart, fixed]))
@@ -174,7 +174,7 @@ def build_stack(
         # grid line bears on it
         close = inside[near < SEAT_SNAP * stack.element_length]
         gap = np.min(np.abs(close[:, None] - xs[None, :]), axis=1, initial=np.inf)
-        extra = close[gap >= SEAT_MERGE]
+        slab_only = close[gap >= SEAT_MERGE]
         ids = np.full((n_layers, xs.size), -1, dtype=np.int64)
         bottom: list[tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]] = []
         for i in range(n_layers - 1, -1, -1):
@@ -187,7 +187,7 @@ def build_stack(
                 trib = tributary(x)
                 line = new
                 if i == 0:
-                    own = np.sort(extra[(extra > p0 + TOL) & (extra < p1 - TOL)])
+                    own = np.sort(slab_only[(slab_only > p0 + TOL) & (slab_only < p1 - TOL)])
                     line = _with_seat_nodes(nodes, new, x, own, float(z[0]))
                     top_nodes.append(line[np.isin(line, new, invert=True)])
                     top_x.append(own)

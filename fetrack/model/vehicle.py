@@ -19,7 +19,7 @@ from fetrack.vehicle.base import VehicleModel
 from fetrack.vehicle.consist import Car, layout
 from fetrack.vehicle.contact import HertzContact
 
-__all__ = ["at_axle_load", "build_vehicle", "carbody_dof"]
+__all__ = ["at_axle_load", "build_vehicle", "carbody_dof", "carbody_pitch_dof"]
 
 
 def at_axle_load(vehicle: VehicleModel, axle_load: float) -> VehicleModel:
@@ -82,3 +82,10 @@ def carbody_dof(vehicle: VehicleModel, car: int | None = None) -> int:
         if name in vehicle.dof_names:
             return vehicle.dof_index(name)
     raise KeyError(f"{vehicle.name!r} has no {names[-1]}; DOFs are {vehicle.dof_names}")
+
+
+def carbody_pitch_dof(vehicle: VehicleModel, car: int | None = None) -> int | None:
+    """Index of the pitch DOF of the carbody :func:`carbody_dof` reads (``None``: the carbody
+    does not pitch, e.g. a sprung mass)."""
+    name = vehicle.dof_names[carbody_dof(vehicle, car)].removesuffix(".z") + ".pitch"
+    return vehicle.dof_index(name) if name in vehicle.dof_names else None

@@ -23,7 +23,7 @@ from fetrack.case import VEHICLE_QUANTITIES, Probe, Quantity
 from fetrack.errors import CaseError, SolverError
 from fetrack.integrators.newmark import NewmarkState
 from fetrack.integrators.zhai import ZhaiState
-from fetrack.model.vehicle import carbody_dof
+from fetrack.model.vehicle import carbody_dof, carbody_pitch_dof
 from fetrack.run.checkpoint import Checkpointable
 from fetrack.run.output import StateFields, track_fields
 from fetrack.run.system import Observation, ProbeColumns, SystemBase, WheelSet
@@ -65,11 +65,16 @@ class MixedState(Protocol):
 VehicleReader = Callable[[MixedState], float]
 
 
-def _carbody_reader(dof: int) -> VehicleReader:
+def _carbody_reader(dof: int, pitch: int | None = None, offset: float = 0.0) -> VehicleReader:
+    """The acceleration of the carbody point ``offset`` m ahead of its centre, ``z̈ − offset
+    θ̈`` (``pitch``: the index of ``θ``)."""
+
     def read(state: MixedState) -> float:
         vehicle = state.vehicle
         assert vehicle is not None  # a vehicle probe implies a vehicle
-        return float(vehicle.a[dof])
+        if pitch is None:
+            return float(vehicle.a[dof])
+        return float(vehicle.a[dof] - offset * vehicle.a[pitch])
 
     return read
 
@@ -112,7 +117,16 @@ def vehicle_readers(vehicle: VehicleModel, probes: Sequence[Probe]) -> list[Vehi
                 carbody = carbody_dof(vehicle, p.car)
             except KeyError as err:
                 raise CaseError(f"probe '{p.name}': car = {p.car}: {err.args[0]}") from None
-            readers.append(_carbody_reader(carbody))
+            if not p.offset:
+                readers.append(_carbody_reader(carbody))
+                continue
+            pitch = carbody_pitch_dof(vehicle, p.car)
+            if pitch is None:
+                raise CaseError(
+                    f"probe '{p.name}': offset = {p.offset} needs a carbody that pitches; "
+                    f"{vehicle.name} has DOFs {vehicle.dof_names}"
+                )
+            readers.append(_carbody_reader(carbody, pitch, p.offset))
             continue
         try:
             j = vehicle.wheel_index(p.wheel)  # type: ignore[arg-type]
