@@ -213,7 +213,7 @@ def test_gravity_only_stays_at_rest(bc: str, verification) -> None:
     assert np.max(np.abs(result.probe("traffic"))) < 1e-9
 
 
-def test_static_and_track_paths_still_refuse_mohr_coulomb() -> None:
+def test_static_path_still_refuses_mohr_coulomb() -> None:
     """What is not wired refuses with NotImplementedError naming the path."""
     case = _case(MC_WEAK)
     static = case.model_copy(
@@ -221,40 +221,6 @@ def test_static_and_track_paths_still_refuse_mohr_coulomb() -> None:
     )
     with pytest.raises(NotImplementedError, match="static analysis"):
         build_model(static)
-
-
-def test_track_on_mohr_coulomb_layers_is_refused() -> None:
-    """A track on a Mohr–Coulomb layer is not wired yet: NotImplementedError naming the path."""
-    text = """
-name = "track-on-mc"
-[analysis]
-type = "dynamic"
-t_end = 0.01
-[rail]
-element_length = 0.3
-[railpads]
-k = 110e6
-[[materials]]
-name = "trackbed"
-E = 80e6
-nu = 0.2
-rho = 1800
-model = "mohr_coulomb"
-cohesion = 3e3
-friction_angle = 32.0
-[[segments]]
-name = "ballasted"
-x0 = 0.0
-x1 = 4.8
-type = "ballasted"
-sleeper = { length = 2.6 }
-layers = [{ material = "trackbed", thickness = 0.6 }, { material = "subsoil", thickness = 0.6 }]
-[substructure]
-width = 4.0
-element_size = { near = 0.3, far = 0.6, grading = 1.3 }
-"""
-    with pytest.raises(NotImplementedError, match=r"\['trackbed'\].*not under a track"):
-        build_model(Case.from_toml_string(text))
 
 
 def test_cli_run_reports_the_plastic_work(tmp_path) -> None:

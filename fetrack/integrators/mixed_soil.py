@@ -424,15 +424,35 @@ class TrackSoilIntegrator:
         self._rows.close()
         self.track.close()
 
+    def _stateful_soil(self) -> Any:
+        """The soil operator when it keeps a state of its own (a nonlinear soil, whose
+        ``checkpoint_state`` a checkpoint saves), else ``None``."""
+        op: Any = self.soil.stiffness
+        op = getattr(op, "base", op)  # a PlusSprings wrapper
+        return op if callable(getattr(op, "checkpoint_state", None)) else None
+
     def checkpoint_state(self) -> dict[str, Any]:
         """What a resumed run needs beyond the step state: the open rows' base and caches
-        (:class:`~fetrack.integrators.open_rows.OpenRows`) and the lift-off counter."""
-        return {"max_open_pairs": self.max_open_pairs, "rows": self._rows.checkpoint_state()}
+        (:class:`~fetrack.integrators.open_rows.OpenRows`), the lift-off counter and the
+        soil operator's own state (the Mohr–Coulomb cells' stresses), if any."""
+        out: dict[str, Any] = {
+            "max_open_pairs": self.max_open_pairs,
+            "rows": self._rows.checkpoint_state(),
+        }
+        soil = self._stateful_soil()
+        if soil is not None:
+            out["soil_operator"] = soil.checkpoint_state()
+        return out
 
     def restore_checkpoint_state(self, state: dict[str, Any]) -> None:
         """Take back what :meth:`checkpoint_state` saved."""
         self.max_open_pairs = int(state["max_open_pairs"])
         self._rows.restore_checkpoint_state(state["rows"])
+        soil = self._stateful_soil()
+        if (soil is None) != ("soil_operator" not in state):
+            raise ValueError("checkpoint and run disagree on a stateful (nonlinear) soil")
+        if soil is not None:
+            soil.restore_checkpoint_state(state["soil_operator"])
 
     @property
     def rebases(self) -> int:

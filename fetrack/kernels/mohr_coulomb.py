@@ -648,6 +648,31 @@ class PlasticHexForces:
         self.commit()
         return r
 
+    def checkpoint_state(self) -> dict[str, Any]:
+        """The committed state (stresses, accumulated ``ε̄p`` and work, the displacement they
+        belong to), in the kernel's own cell order: a resumed run repeats the arithmetic."""
+        return {
+            "stress": self._stress.copy(),
+            "eq": self._eq.copy(),
+            "work": self._work.copy(),
+            "u": self._u.copy(),
+        }
+
+    def restore_checkpoint_state(self, state: dict[str, Any]) -> None:
+        """Take back what :meth:`checkpoint_state` saved (same cells, same constructor)."""
+        stress = np.ascontiguousarray(state["stress"], dtype=np.float64)
+        if stress.shape != self._stress.shape:
+            raise ValueError(
+                f"checkpoint of {stress.shape[0]} Mohr–Coulomb cells, operator has "
+                f"{self._stress.shape[0]}"
+            )
+        self._stress = stress
+        self._trial = stress.copy()
+        self._eq = np.array(state["eq"], dtype=np.float64)
+        self._work = np.array(state["work"], dtype=np.float64)
+        self._u = np.array(state["u"], dtype=np.float64)
+        self._u_trial = None
+
 
 class NonlinearSoilOperator:
     """Restoring force of a mesh with linear and Mohr–Coulomb cells, in the operator protocol.
@@ -737,6 +762,14 @@ class NonlinearSoilOperator:
         if self.linear is not None:
             r = r + self.linear.abs_row_sum(cell_weight)
         return r
+
+    def checkpoint_state(self) -> dict[str, Any]:
+        """The plastic cells' committed state (:meth:`PlasticHexForces.checkpoint_state`)."""
+        return self.plastic.checkpoint_state()
+
+    def restore_checkpoint_state(self, state: dict[str, Any]) -> None:
+        """Take back what :meth:`checkpoint_state` saved."""
+        self.plastic.restore_checkpoint_state(state)
 
     def diagonal(self) -> NDArray[np.float64]:
         """Diagonal of ``K_lin + K_pl``, N/m."""

@@ -11,9 +11,10 @@ forces of that field equal the lumped self-weight at the free nodes (2×2×2 Gau
 integrate the linear stress exactly), so the block is in equilibrium without a static solve.
 The elastic cells carry their geostatic stress as a constant internal force.
 
-Not yet: the static analysis, a static initial state under loads at t = 0, the geostatic state
-of a mesh read from a file, and a track on Mohr–Coulomb layers
-(:func:`refuse_mohr_coulomb`).
+Under a track the same operator is the explicit soil of the mixed scheme, its initial state
+that of :mod:`fetrack.model.plastic_track`. Not yet: the static and modal analyses, a static
+initial state under loads at t = 0 of a soil-only case, and the geostatic state of a soil-only
+mesh read from a file (:func:`refuse_mohr_coulomb`).
 """
 
 from __future__ import annotations
@@ -42,13 +43,13 @@ from fetrack.model.substructure import cell_constants
 
 def refuse_mohr_coulomb(materials: Mapping[str, Material], where: str) -> None:
     """Raise :class:`NotImplementedError` when a solid of a run not yet wired to Mohr–Coulomb
-    layers (a track on the substructure, a static analysis) is a Mohr–Coulomb material."""
+    layers (a static or modal analysis) is a Mohr–Coulomb material."""
     plastic = sorted(name for name, mat in materials.items() if mat.plastic)
     if plastic:
         raise NotImplementedError(
             f"{where}: material(s) {plastic} have model = 'mohr_coulomb'; Mohr–Coulomb layers "
-            "run in the dynamic analysis of a soil-only case only so far (not under a track, "
-            "not in a static analysis); use model = 'elastic' here (cohesion and "
+            "run in dynamic analyses only so far (of a soil-only case or under a track; not "
+            "in a static or modal analysis); use model = 'elastic' here (cohesion and "
             "friction_angle may stay: the run then reports the Mohr–Coulomb utilisation)"
         )
 

@@ -9,6 +9,8 @@ faces (:func:`fetrack.model.track_on_mesh.build_track_on_mesh`).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -79,7 +81,7 @@ def build_coupled(case: Case, mesh: TrackMesh) -> CoupledModel:
     ]
     names = {la.material for s in segments for la in s.layers}
     materials = {name: case.material(name) for name in names}
-    refuse_mohr_coulomb(materials, "segments' layers")
+    _refuse_static_plasticity(case, materials)
     rayleigh = {name: m.damping.coefficients() for name, m in materials.items() if m.damping}
     sizing = None
     if sub.element_size is not None:
@@ -122,6 +124,14 @@ def build_coupled(case: Case, mesh: TrackMesh) -> CoupledModel:
     )
 
 
+def _refuse_static_plasticity(case: Case, materials: dict[str, Any]) -> None:
+    """Mohr–Coulomb layers under a track run in the dynamic analysis only (its explicit
+    soil step, :mod:`fetrack.model.plastic_track`); the static and modal ones refuse."""
+    kind = AnalysisType(case.analysis.type)
+    if kind is not AnalysisType.DYNAMIC:
+        refuse_mohr_coulomb(materials, f"a track on the substructure in a {kind.value} analysis")
+
+
 def _support_flags(case: Case, mesh: TrackMesh) -> NDArray[np.bool_]:
     """``(p,)`` the tension cut-off of each support node (``slab_unilateral`` on slab grids,
     ``unilateral`` elsewhere)."""
@@ -149,6 +159,7 @@ def _build_on_user_mesh(case: Case, mesh: TrackMesh) -> CoupledModel:
     assert sub is not None and sub.mesh is not None
     solid = read_case_mesh(case)
     materials = {name: case.material(name) for name in solid.materials}
+    _refuse_static_plasticity(case, materials)
     rayleigh = {name: m.damping.coefficients() for name, m in materials.items() if m.damping}
     conditions = {
         name: kind.value

@@ -66,7 +66,13 @@ StateProbe = Callable[[FloatArray, FloatArray, FloatArray, FloatArray], float]
 """``(u_track (n_t,), u_soil (n_s,), v_soil (n_s,), interface_force (m,)) -> value``."""
 
 
-def coupled_readers(model: Model, soil_offset: FloatArray | None = None) -> dict[str, StateProbe]:
+StressProbe = Callable[[int, FloatArray], StateProbe]
+"""``(cell, natural coordinates (3,)) -> reader`` of ``soil.sigma_zz`` (a nonlinear soil's)."""
+
+
+def coupled_readers(
+    model: Model, soil_offset: FloatArray | None = None, stress: StressProbe | None = None
+) -> dict[str, StateProbe]:
     """Readers ``(u_track, u_soil, v_soil, interface_force) -> value`` of the case's soil and
     interface probes, by probe name.
 
@@ -75,7 +81,8 @@ def coupled_readers(model: Model, soil_offset: FloatArray | None = None) -> dict
     (compression positive) of the interface pair under the rail at the seat nearest ``x``.
     ``soil_offset`` ``(n_s,)`` (the geostatic settlement) is added to the solid displacement
     from which ``soil.sigma_zz`` is computed (total stress); ``soil.uz`` is, like every
-    displacement result, measured from the as-built state.
+    displacement result, measured from the as-built state. ``stress`` replaces the linear
+    ``soil.sigma_zz`` reader (the stored stresses of Mohr–Coulomb cells).
     """
     cm = model.coupled
     assert cm is not None
@@ -116,7 +123,9 @@ def coupled_readers(model: Model, soil_offset: FloatArray | None = None) -> dict
                 f"(x, y) = ({probe.x}, {probe.y}), z_top = {surface.z:g} m, negative below)"
             )
         cell, xi = found
-        if probe.quantity is Quantity.SOIL_SIGMA_ZZ:
+        if probe.quantity is Quantity.SOIL_SIGMA_ZZ and stress is not None:
+            out[probe.name] = stress(cell, xi)
+        elif probe.quantity is Quantity.SOIL_SIGMA_ZZ:
             mats = {name: model.case.material(name) for name in mesh.materials}
             out[probe.name] = _stress_reader(mesh, mats, offset, cell, xi)
         else:

@@ -5,7 +5,8 @@ nearest each multiple, and t = 0) a frame is written in two pieces, ``frames/sol
 (the 3D substructure: hexahedra, cell data ``material`` and one ``material:<name>`` flag per
 material, and ``mc_utilisation`` when a material gives ``cohesion`` and ``friction_angle``: the
 Mohr–Coulomb utilisation of the linear stress at each cell's centroid, ``NaN`` in cells without
-a strength) and ``frames/beams_NNNNN.vtu`` (rails, auxiliary rails, sleepers and slab grids as
+a strength; with ``model = "mohr_coulomb"`` cells also ``equivalent_plastic_strain``, the largest
+accumulated ``ε̄p`` of each cell's Gauss points, and ``yielded``, 1 where it is > 0) and ``frames/beams_NNNNN.vtu`` (rails, auxiliary rails, sleepers and slab grids as
 VTK lines, cell data ``group`` and one ``group:<name>`` flag per beam group), with the point
 data ``displacement`` (m), ``velocity`` (m/s) and/or ``acceleration`` (m/s²), three components
 each. ``model.pvd`` lists them as parts 0 (solid) and 1 (beams) of each time step — ParaView
@@ -102,6 +103,9 @@ class StateFields:
     soil_u: FloatArray | None = None
     soil_v: FloatArray | None = None
     soil_a: FloatArray | None = None
+    #: extra solid cell data of the state (name -> ``(m,)``), e.g. the plastic state of
+    #: Mohr–Coulomb cells; it overrides a computed entry of the same name
+    cells: Mapping[str, NDArray[Any]] | None = None
 
     def track(self, field: VtkField) -> FloatArray:
         """The track vector of ``field``."""
@@ -300,6 +304,8 @@ class FrameWriter:
 
                 util = cell_utilisation(g.solid, g.solid_materials, fields.soil_u, g.strength)
                 cell_data = {**cell_data, "mc_utilisation": [util]}
+            if fields.cells:
+                cell_data = {**cell_data, **{k: [v] for k, v in fields.cells.items()}}
             write_cells_vtu(
                 self.directory / name,
                 g.solid.nodes,

@@ -9,6 +9,10 @@ built in stages (:mod:`fetrack.run.coupled`); envelopes and traffic probes are m
 the self-weight state. ``Result.info`` gets the solid and interface sizes, the soil's stable
 step, the set-up and per-step wall times (``timing``), the interface's refactorisations
 (``interface_rebases``) and the most sleeper pairs open at once (``max_open_pairs``).
+
+Mohr–Coulomb layers (:mod:`fetrack.run.plastic_track`) replace the explicit soil's operator,
+start from the geostatic stress plus the track's static weight, add the plastic state to the
+VTK frames and checkpoints, and report ``mohr_coulomb`` in ``info``.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from fetrack.run.coupled import (
 )
 from fetrack.run.mixed import MixedSystem, WheelRecords
 from fetrack.run.output import track_soil_fields
+from fetrack.run.plastic_track import PlasticTrackSoil, plastic_track_soil
 from fetrack.run.probes import make_probes
 from fetrack.run.system import FloatArray, ProbeColumns
 from fetrack.run.time_grid import time_grid
@@ -47,9 +52,16 @@ class TrackSoilSystem(MixedSystem[TrackSoilState]):
 
     integrator: TrackSoilIntegrator
 
-    def __init__(self, *args: Any, timing: dict[str, float], **kwargs: Any) -> None:
+    def __init__(
+        self,
+        *args: Any,
+        timing: dict[str, float],
+        plastic: PlasticTrackSoil | None = None,
+        **kwargs: Any,
+    ) -> None:
         super().__init__(*args, **kwargs)
         self.timing = timing
+        self.plastic = plastic
 
     def run_info(self, steps_done: int) -> dict[str, Any]:
         """The build's and the vehicle's entries, the timing, rebases and open pairs."""
@@ -59,8 +71,10 @@ class TrackSoilSystem(MixedSystem[TrackSoilState]):
         timing.update(
             {f"step_{k}_ms": 1e3 * v / steps for k, v in integ.timing.items() if k != "steps"}
         )
+        info = {} if self.plastic is None else {"mohr_coulomb": self.plastic.info()}
         return {
             **super().run_info(steps_done),
+            **info,
             "timing": timing,
             # how often lift-off made the interface's base refactorise (OpenRows)
             "interface_rebases": int(integ.rebases),
@@ -111,19 +125,26 @@ def build_track_soil_system(model: Model) -> TrackSoilSystem:
         vehicle_part = VehiclePart(
             setup.vehicle, setup.contact, setup.rows, setup.wheel_x, setup.irregularity
         )
-    soil_k = cm.soil_stiffness_operator()
+    materials = {name: case.material(name) for name in cm.soil_mesh.mesh.materials}
+    plastic = plastic_track_soil(cm, materials, bool(a.gravity), u_s, soil_static + held)
+    if plastic is None:
+        soil_k = cm.soil_stiffness_operator()
+        soil_c = cm.soil_damping_operator(soil_k)
+        soil_f = soil_static + held
+    else:
+        soil_k, soil_c, soil_f = plastic.stiffness, plastic.damping, plastic.soil_force
     integ = TrackSoilIntegrator(
         cm.track.mass,
         cm.track.damping,
         cm.track.stiffness,
         cm.soil_mass,
         soil_k,
-        cm.soil_damping_operator(soil_k),
+        soil_c,
         cm.interface,
         grid.dt,
         soil_constrained=cm.fixed_dynamic,
         track_force=track_force,
-        soil_force=lambda t: soil_static + held,
+        soil_force=lambda t: soil_f,
         vehicle=vehicle_part,
         parameters=NewmarkParameters(a.newmark.beta, a.newmark.gamma),
         solver=a.solver.value,
@@ -132,7 +153,11 @@ def build_track_soil_system(model: Model) -> TrackSoilSystem:
     initial = integ.init(u_t, u_s, q0, f0)
     timing["integrator_setup_s"] = _time.perf_counter() - clock
     wheels = WheelRecords(setup, case.probes, grid.n_steps, integ)
-    state_readers = coupled_readers(model, geostatic_settlement(model, cm))
+    state_readers = (
+        coupled_readers(model, geostatic_settlement(model, cm))
+        if plastic is None
+        else coupled_readers(model, stress=plastic.stress_reader)
+    )
     track_probes = make_probes(
         model,
         tuple(
@@ -167,7 +192,7 @@ def build_track_soil_system(model: Model) -> TrackSoilSystem:
         self_weight[0] if self_weight is not None else None,
         integ,
         wheels,
-        snapshot=track_soil_fields,
+        snapshot=track_soil_fields if plastic is None else plastic.snapshot,
         close=integ.close,
         info={
             "n_solid_dofs": cm.n_soil,
@@ -176,4 +201,5 @@ def build_track_soil_system(model: Model) -> TrackSoilSystem:
             "soil_stable_dt_s": bound.dt_max,
         },
         timing=timing,
+        plastic=plastic,
     )
