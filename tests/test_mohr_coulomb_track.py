@@ -196,6 +196,62 @@ def test_plastic_frames_and_resume(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     assert (part / "probes.csv").read_bytes() == (full / "probes.csv").read_bytes()
 
 
+def test_user_mesh_with_an_inclined_layer_starts_in_equilibrium(tmp_path: Path) -> None:
+    """The case's own mesh with the layer interface tilted (up to 0.12 m over 4.8 m) and read
+    back as ``substructure.mesh``: the column K0 field is then out of equilibrium, and the
+    corrected σ0 balances the lumped self-weight at every free DOF (the geostatic start of a
+    user mesh such as seed 001's wedges); with c = 1e30 the run equals the linear run."""
+    from dataclasses import replace
+
+    from fetrack.kernels.mohr_coulomb import PlasticHexForces
+    from fetrack.mesh.io import write_msh
+
+    generated = build_model(_case(3e3)).coupled
+    assert generated is not None
+    mesh = generated.soil_mesh.mesh
+    z = mesh.nodes[:, 2]
+    zt, zb = z.max(), z.min()
+    nodes = mesh.nodes.copy()
+    nodes[:, 2] += 0.12 * np.sin(np.pi * (z - zb) / (zt - zb)) * nodes[:, 0] / 4.8
+    path = write_msh(tmp_path / "tilted.msh", replace(mesh, nodes=nodes))
+    bounds = (
+        'mesh_boundaries = { y_min = "roller", y_max = "roller", x_min = "roller", '
+        'x_max = "roller", bottom = "fixed" }'
+    )
+    sub = f'[substructure]\nmesh = "{path}"\n{bounds}\ninterface = {{ tie = "area" }}\n'
+
+    def user_case(plastic: bool) -> Case:
+        text = TRACK.format(t_end=0.002, model=MC if plastic else "", cohesion=1e30)
+        # the sleepers' rocking: the trackbed's constrained modulus over its 0.6 m (as the
+        # generated layers default to)
+        text = "\n".join(
+            "support = { modulus = 1.48e8 }" if ln.startswith("layers = ") else ln
+            for ln in text.splitlines()
+        )
+        head, rest = text.split("[substructure]")
+        # the rail probe only (soil probes on a user mesh are the user-mesh tests' subject)
+        rest = rest.split("[[loads]]", 1)[1].split('[[probes]]\nname = "bed"')[0]
+        return Case.from_toml_string(head + sub + "[[loads]]" + rest)
+
+    case = user_case(True)
+    model = build_model(case)
+    cm = model.coupled
+    assert cm is not None
+    user = cm.soil_mesh.mesh
+    mats = {n: case.material(n) for n in user.materials}
+    s0, correction = track_geostatic_stress(cm, mats)
+    assert correction > 1e-3  # the tilted layers' K0 field does not balance the weight
+    const = np.tile([1e9, 1e9, 1.0, np.inf, 1.0, np.inf], (user.n_cells, 1))
+    f = PlasticHexForces(user.cells, user.n_nodes, user.nodes[user.cells], const, s0)
+    residual = f.forces(np.zeros(3 * user.n_nodes)) - cm.soil_gravity
+    free = np.setdiff1d(np.arange(3 * user.n_nodes), cm.fixed_static)
+    assert np.max(np.abs(residual[free])) < 1e-9 * np.max(np.abs(cm.soil_gravity))
+    mc = simulate(model)
+    lin = simulate(build_model(user_case(False)))
+    scale = np.max(np.abs(lin.probes))
+    np.testing.assert_allclose(mc.probes, lin.probes, atol=1e-10 * scale)
+
+
 def test_static_analysis_of_a_track_on_mohr_coulomb_is_refused() -> None:
     """The static analysis of a track on Mohr–Coulomb layers: NotImplementedError naming it."""
     case = _case(3e3)
