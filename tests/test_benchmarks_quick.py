@@ -29,6 +29,7 @@ BENCH = ROOT / "benchmarks"
 # script -> extra arguments (``{tmp}`` is the test's temporary folder)
 SCRIPTS: dict[str, list[str]] = {
     "bench_coupled.py": ["--quick", "--out", "{tmp}/coupled.json"],
+    "bench_mohr_coulomb.py": ["--quick", "--json", "{tmp}/mohr_coulomb.json"],
     "bench_moving_load.py": ["--quick", "--json", "{tmp}/moving_load.json"],
     "bench_reference.py": [
         "--quick",

@@ -329,11 +329,13 @@ def _block_forces(
     start: int,
     stop: int,
     out: NDArray[np.float64],
+    bbar: bool,
 ) -> None:
     du = np.empty((8, 3))
-    de = np.empty(6)
+    de = np.empty((8, 6))
     ep = np.empty(6)
     fe = np.empty((8, 3))
+    gbar = np.empty((8, 3))
     for e in range(start, stop):
         for a in range(8):
             base = 3 * cells[e, a]
@@ -344,18 +346,42 @@ def _block_forces(
         cell_work = 0.0
         for g in range(8):
             for q in range(6):
-                de[q] = 0.0
+                de[g, q] = 0.0
             for a in range(8):
                 gx, gy, gz = G[g, a, 0], G[g, a, 1], G[g, a, 2]
                 ux, uy, uz = du[a, 0], du[a, 1], du[a, 2]
-                de[0] += ux * gx
-                de[1] += uy * gy
-                de[2] += uz * gz
-                de[3] += uy * gz + uz * gy
-                de[4] += ux * gz + uz * gx
-                de[5] += ux * gy + uy * gx
+                de[g, 0] += ux * gx
+                de[g, 1] += uy * gy
+                de[g, 2] += uz * gz
+                de[g, 3] += uy * gz + uz * gy
+                de[g, 4] += ux * gz + uz * gx
+                de[g, 5] += ux * gy + uy * gx
+        if bbar:
+            # B-bar: every point takes the cell's mean volumetric strain (Hughes 1980), and the
+            # forces the mean gradients' volumetric part, so the pair stays work-conjugate
+            vol = 0.0
+            ev = 0.0
+            for a in range(8):
+                for d in range(3):
+                    gbar[a, d] = 0.0
+            for g in range(8):
+                w = wdet[e, g]
+                vol += w
+                ev += w * (de[g, 0] + de[g, 1] + de[g, 2])
+                for a in range(8):
+                    for d in range(3):
+                        gbar[a, d] += w * G[g, a, d]
+            ev /= vol
+            for a in range(8):
+                for d in range(3):
+                    gbar[a, d] /= vol
+            for g in range(8):
+                shift = (ev - (de[g, 0] + de[g, 1] + de[g, 2])) / 3.0
+                for d in range(3):
+                    de[g, d] += shift
+        for g in range(8):
             s = stress1[e, g]
-            eqi, wi, _ = stress_update(stress0[e, g], de, consts[e], s, ep)
+            eqi, wi, _ = stress_update(stress0[e, g], de[g], consts[e], s, ep)
             deq[e, g] = eqi
             w = wdet[e, g]
             cell_work += wi * w
@@ -364,6 +390,11 @@ def _block_forces(
                 fe[a, 0] += w * (s[0] * gx + s[5] * gy + s[4] * gz)
                 fe[a, 1] += w * (s[5] * gx + s[1] * gy + s[3] * gz)
                 fe[a, 2] += w * (s[4] * gx + s[3] * gy + s[2] * gz)
+            if bbar:
+                p = w * (s[0] + s[1] + s[2]) / 3.0
+                for a in range(8):
+                    for d in range(3):
+                        fe[a, d] += p * (gbar[a, d] - G[g, a, d])
         dwork[e] = cell_work
         for a in range(8):
             base = 3 * cells[e, a]
@@ -388,6 +419,7 @@ def _hex_forces(
     colour_ptr: NDArray[np.int64],
     out: NDArray[np.float64],
     zero_out: bool,
+    bbar: bool,
 ) -> None:
     if zero_out:
         for i in numba.prange(out.shape[0]):
@@ -409,6 +441,7 @@ def _hex_forces(
                 block_ptr[b],
                 block_ptr[b + 1],
                 out,
+                bbar,
             )
 
 
@@ -473,6 +506,12 @@ class PlasticHexForces:
         ``(m, 6)`` or ``(m, 8, 6)`` stress at ``u = 0`` (e.g. geostatic), Pa; default zero.
     block_size
         Cells per colour block (``None``: :func:`auto_colouring`).
+    bbar
+        Hughes' B-bar: each Gauss point's volumetric strain is the cell's mean (selective
+        integration of the volumetric part), which removes the volumetric locking of the
+        fully integrated hexahedron under nearly isochoric plastic flow. Default ``False``:
+        the full integration of the linear kernel, so that an elastic cell gives the linear
+        stiffness ``K u`` exactly (the c → ∞ limit of a run).
 
     Notes
     -----
@@ -491,7 +530,9 @@ class PlasticHexForces:
         initial_stress: ArrayLike | None = None,
         *,
         block_size: int | None = None,
+        bbar: bool = False,
     ) -> None:
+        self.bbar = bool(bbar)
         c = np.asarray(cells, dtype=np.int64)
         if c.ndim != 2 or c.shape[1] != 8:
             raise ValueError(f"cells must have shape (m, 8), got {c.shape}")
@@ -626,6 +667,7 @@ class PlasticHexForces:
             c.colour_ptr,
             out,
             not accumulate,
+            self.bbar,
         )
         self._u_trial = uu.copy()
         return out

@@ -1,22 +1,22 @@
 """What a dynamic run writes while it runs: VTK frames, the peak state, checkpoints.
 
-**ParaView time series.** Every ``output.vtk.every`` seconds of simulated time (the step
-nearest each multiple, and t = 0) a frame is written in two pieces, ``frames/solid_NNNNN.vtu``
-(the 3D substructure: hexahedra, cell data ``material`` and one ``material:<name>`` flag per
-material, and ``mc_utilisation`` when a material gives ``cohesion`` and ``friction_angle``: the
-Mohr–Coulomb utilisation of the linear stress at each cell's centroid, ``NaN`` in cells without
-a strength; with ``model = "mohr_coulomb"`` cells also ``equivalent_plastic_strain``, the largest
-accumulated ``ε̄p`` of each cell's Gauss points, and ``yielded``, 1 where it is > 0) and ``frames/beams_NNNNN.vtu`` (rails, auxiliary rails, sleepers and slab grids as
-VTK lines, cell data ``group`` and one ``group:<name>`` flag per beam group), with the point
-data ``displacement`` (m), ``velocity`` (m/s) and/or ``acceleration`` (m/s²), three components
-each. ``model.pvd`` lists them as parts 0 (solid) and 1 (beams) of each time step — ParaView
-and :func:`pyvista.read` open it as a time series of two-block multiblock data (one block in a
-run without substructure). Two pieces rather than one grid of mixed cells because the solid
-and the beams have different nodes (the sleeper above the soil node is a separate node) and
-different cell data; as parts of one collection they stay one series. The ``.vtu`` files go
-through meshio (:func:`fetrack.mesh.io.write_cells_vtu`, compressed binary); the collection is
-a few lines of XML written here. Each file is written atomically and ``model.pvd`` is rewritten
-after each frame, so an interrupted run leaves a valid, shorter series.
+**ParaView time series.** Every ``output.vtk.every`` seconds of simulated time (the step nearest
+each multiple, and t = 0) a frame is written in two pieces, ``frames/solid_NNNNN.vtu`` (the 3D
+substructure: hexahedra, cell data ``material`` and one ``material:<name>`` flag per material, and
+``mc_utilisation`` when a material gives ``cohesion`` and ``friction_angle``: the Mohr–Coulomb
+utilisation of the linear stress at each cell's centroid, ``NaN`` in cells without a strength; with
+``model = "mohr_coulomb"`` cells also ``equivalent_plastic_strain``, the largest accumulated ``ε̄p``
+of each cell's Gauss points, and ``yielded``, 1 where it is > 0) and ``frames/beams_NNNNN.vtu``
+(rails, auxiliary rails, sleepers and slab grids as VTK lines, cell data ``group`` and one
+``group:<name>`` flag per beam group), with the point data ``displacement`` (m), ``velocity`` (m/s)
+and/or ``acceleration`` (m/s²), three components each. ``model.pvd`` lists them as parts 0 (solid)
+and 1 (beams) of each time step — ParaView and :func:`pyvista.read` open it as a time series of
+two-block multiblock data (one block in a run without substructure). Two pieces rather than one grid
+of mixed cells because the solid and the beams have different nodes (the sleeper above the soil node
+is a separate node) and different cell data; as parts of one collection they stay one series. The
+``.vtu`` files go through meshio (:func:`fetrack.mesh.io.write_cells_vtu`, compressed binary); the
+collection is a few lines of XML written here. Each file is written atomically and ``model.pvd`` is
+rewritten after each frame, so an interrupted run leaves a valid, shorter series.
 
 **Peak state.** :class:`PeakTracker` follows the minimum of the vertical displacement over all
 rail nodes (main and auxiliary rails), measured like the envelopes from the self-weight state
