@@ -38,7 +38,7 @@ def prandtl_nc(phi: float) -> float:
 
 def _lines(fine: float, h: float, length: float, growth: float) -> np.ndarray:
     """Grid lines: spacing ``h`` over ``[0, fine]``, then growing by ``growth`` to ``length``."""
-    x = list(np.linspace(0.0, fine, int(round(fine / h)) + 1))
+    x = list(np.linspace(0.0, fine, round(fine / h) + 1))
     step = h
     while x[-1] < length - 1e-9:
         step *= growth

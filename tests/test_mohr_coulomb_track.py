@@ -152,7 +152,8 @@ def test_per_cell_plastic_work_is_never_negative() -> None:
 
 def test_plastic_frames_and_resume(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The VTK frames carry equivalent_plastic_strain and the yielded flag (the flag is 1
-    exactly where the strain is > 0; the last frame's strain is the run's largest), and a run
+    exactly where the strain is > 0; the last frame's strain is the run's largest) and the
+    utilisation of the stored stresses (<= 1: convexity of the yield surface), and a run
     interrupted mid-way and resumed writes the uninterrupted run's probes.csv, byte for byte,
     and the same plastic work."""
     import meshio
@@ -173,6 +174,12 @@ def test_plastic_frames_and_resume(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     eq = np.asarray(last.cell_data["equivalent_plastic_strain"][0])
     flag = np.asarray(last.cell_data["yielded"][0])
     np.testing.assert_array_equal(flag, (eq > 0).astype(flag.dtype))
+    # the utilisation of the actual stress: a cell's mean of admissible Gauss-point stresses
+    # is admissible (the yield surface is convex), so U <= 1 in every Mohr–Coulomb cell
+    util = np.asarray(last.cell_data["mc_utilisation"][0])
+    trackbed = np.asarray(last.cell_data["material:trackbed"][0]) == 1
+    assert np.nanmax(util[trackbed]) <= 1.0 + 1e-9
+    assert np.nanmax(util[trackbed & (flag == 1)]) > 0.9
     s_full = json.loads((full / "summary.json").read_text(encoding="utf-8"))
     assert eq.max() == pytest.approx(s_full["mohr_coulomb"]["max_equivalent_plastic_strain"])
     assert int(flag.sum()) == s_full["mohr_coulomb"]["yielded_cells"]

@@ -62,16 +62,38 @@ class PlasticTrackSoil:
 
         return read
 
-    def cell_fields(self) -> dict[str, np.ndarray]:
-        """The VTK cell data of the plastic state: ``equivalent_plastic_strain`` ``(m,)`` and
-        the ``yielded`` flag ``(m,)`` (uint8, 1 where it is > 0)."""
-        eq = self.plastic.cell_equivalent_plastic_strain()
-        return {"equivalent_plastic_strain": eq, "yielded": (eq > 0.0).astype(np.uint8)}
+    def cell_fields(self, u: FloatArray) -> dict[str, np.ndarray]:
+        """The VTK cell data of the plastic state at the solid displacement ``u`` ``(n_s,)``:
+        ``equivalent_plastic_strain`` ``(m,)``, the ``yielded`` flag ``(m,)`` (uint8, 1 where
+        it is > 0) and ``mc_utilisation`` ``(m,)`` of the actual stress at each cell's
+        centroid (the Gauss points' mean: stored in a Mohr–Coulomb cell, ``σ0 + D B u`` in an
+        elastic one), which replaces the linear run's."""
+        from fetrack.elements.mohr_coulomb import mc_utilisation
+        from fetrack.model.substructure import cell_strength
+
+        plastic, mesh = self.plastic, self.cm.soil_mesh.mesh
+        eq = plastic.cell_equivalent_plastic_strain()
+        out = {"equivalent_plastic_strain": eq, "yielded": (eq > 0.0).astype(np.uint8)}
+        strength = cell_strength(mesh, self.materials)
+        if strength is None:
+            return out
+        centre = np.zeros((mesh.n_cells, 6))
+        if plastic.initial_stress is not None:
+            centre += plastic.initial_stress.mean(axis=1)
+        elastic = np.setdiff1d(np.arange(mesh.n_cells), plastic.plastic_cells)
+        if elastic.size:
+            centre[elastic] += cell_stress(mesh, self.materials, u, elastic)
+        centre[plastic.plastic_cells] = plastic.operator.plastic.stress.mean(axis=1)
+        util = np.full(mesh.n_cells, np.nan)
+        has = np.flatnonzero(~np.isnan(strength[0]))
+        util[has] = mc_utilisation(centre[has], strength[0][has], strength[1][has])
+        out["mc_utilisation"] = util
+        return out
 
     def snapshot(self, state: Any) -> StateFields:
         """:func:`~fetrack.run.output.track_soil_fields` with the plastic cell data (the
         operator's committed state is the state's: it commits at each step's correction)."""
-        return replace(track_soil_fields(state), cells=self.cell_fields())
+        return replace(track_soil_fields(state), cells=self.cell_fields(state.soil.u))
 
     def info(self) -> dict[str, Any]:
         """``run_info``'s ``mohr_coulomb`` entry: plastic work (J), largest ``ε̄p``, yielded
