@@ -73,7 +73,10 @@ class PlasticTrackSoil:
 
         plastic, mesh = self.plastic, self.cm.soil_mesh.mesh
         eq = plastic.cell_equivalent_plastic_strain()
-        out = {"equivalent_plastic_strain": eq, "yielded": (eq > 0.0).astype(np.uint8)}
+        out: dict[str, np.ndarray] = {
+            "equivalent_plastic_strain": eq,
+            "yielded": (eq > 0.0).astype(np.uint8),
+        }
         strength = cell_strength(mesh, self.materials)
         if strength is None:
             return out
