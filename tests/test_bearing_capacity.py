@@ -160,3 +160,29 @@ def test_bbar_equals_full_integration_for_a_uniform_strain() -> None:
         for b in (False, True)
     ]
     np.testing.assert_allclose(out[1], out[0], rtol=0, atol=1e-10 * np.abs(out[0]).max())
+
+
+@pytest.mark.slow
+def test_strip_footing_collapse_pressure_against_prandtl(verification) -> None:  # type: ignore[no-untyped-def]
+    """φ = 20°, c = 10 kPa (q_u = 148.3 kPa), cells B/20 around the footing (1,118 cells):
+    the settled collapse pressure is 6.9 % above Prandtl's. Not the 5 % of issue #17: the
+    fully integrated (B-bar) hexahedra converge to Prandtl's value at about first order in the
+    cell size (+12.2 % at B/10, +6.9 % at B/20, measured 2026-12-17), so 5 % needs cells of
+    about B/35, some 4× this test's time. The record must also have settled (the last two
+    samples within 0.1 %) and the pressure not fall below Prandtl's by more than 1 % (the
+    displacement-based solution approaches it from above)."""
+    c, phi = 10e3, 20.0
+    q, history = strip_footing(
+        0.05, phi=phi, cohesion=c, fine=(1.4, 0.9), push_periods=5.0, hold_periods=6.0
+    )
+    reference = c * prandtl_nc(phi)
+    err = q / reference - 1.0
+    assert abs(history[-1, 1] / history[-2, 1] - 1.0) < 1e-3
+    assert -0.01 < err < 0.08
+    verification.record(
+        component="Mohr–Coulomb kernel (B-bar hex8): strip footing collapse",
+        reference="Prandtl (1920) q_u = c N_c, weightless soil, smooth footing",
+        quantity="collapse pressure at B/20 cells, relative to Prandtl's",
+        measured_error=abs(err),
+        tolerance=0.08,
+    )

@@ -104,8 +104,9 @@ class StateFields:
     soil_v: FloatArray | None = None
     soil_a: FloatArray | None = None
     #: extra solid cell data of the state (name -> ``(m,)``), e.g. the plastic state of
-    #: Mohr–Coulomb cells; it overrides a computed entry of the same name
-    cells: Mapping[str, NDArray[Any]] | None = None
+    #: Mohr–Coulomb cells, computed only when a frame is written; it overrides a computed
+    #: entry of the same name
+    cells: Callable[[], Mapping[str, NDArray[Any]]] | None = None
 
     def track(self, field: VtkField) -> FloatArray:
         """The track vector of ``field``."""
@@ -304,8 +305,8 @@ class FrameWriter:
 
                 util = cell_utilisation(g.solid, g.solid_materials, fields.soil_u, g.strength)
                 cell_data = {**cell_data, "mc_utilisation": [util]}
-            if fields.cells:
-                cell_data = {**cell_data, **{k: [v] for k, v in fields.cells.items()}}
+            if fields.cells is not None:
+                cell_data = {**cell_data, **{k: [v] for k, v in fields.cells().items()}}
             write_cells_vtu(
                 self.directory / name,
                 g.solid.nodes,

@@ -94,9 +94,11 @@ class PlasticTrackSoil:
         return out
 
     def snapshot(self, state: Any) -> StateFields:
-        """:func:`~fetrack.run.output.track_soil_fields` with the plastic cell data (the
-        operator's committed state is the state's: it commits at each step's correction)."""
-        return replace(track_soil_fields(state), cells=self.cell_fields(state.soil.u))
+        """:func:`~fetrack.run.output.track_soil_fields` with the plastic cell data, computed
+        when a frame is written (the operator's committed state is then the state's: it
+        commits at each step's correction, and frames are written at the step)."""
+        u = state.soil.u
+        return replace(track_soil_fields(state), cells=lambda: self.cell_fields(u))
 
     def info(self) -> dict[str, Any]:
         """``run_info``'s ``mohr_coulomb`` entry: plastic work (J), largest ``ε̄p``, yielded
