@@ -8,7 +8,8 @@ Engineering*, Table 3.3). The model: a plane-strain slice of 8-node hexahedra on
 thick (``u_y = 0``), half the footing by symmetry (``u_x = 0`` at x = 0), the footing's nodes
 pushed down (smooth: ``u_x`` free), the far side on rollers, the base fixed; associated flow
 (ψ = φ), the B-bar cells of :class:`fetrack.kernels.mohr_coulomb.PlasticHexForces` (full
-integration locks: +37 % at B/10 against +27 % with B-bar under the same loading). The
+integration locks: in a first, too narrow model at B/10 it gave +37 % where B-bar gave
++27 %, both read during the push). The
 loading is quasi-static: the footing is pushed at a constant rate over a few periods of the
 block's lowest shear mode with mass-proportional damping at its critical value, then held
 still until the reaction has settled (during the push the damping of the moving soil adds
@@ -131,7 +132,8 @@ def strip_footing(
         u[foot] = -rate * dt * min(s, n_push)
         f = forces.apply(u)
         if s % 50 == 0 or s == n_push + n_hold:
-            record.append((rate * dt * min(s, n_push), float(f[foot].sum()) / area))
+            # the footing's pressure: minus the internal force on its nodes (z up)
+            record.append((rate * dt * min(s, n_push), -float(f[foot].sum()) / area))
     history = np.array(record)
     return float(history[-1, 1]), history
 
@@ -165,9 +167,9 @@ def test_bbar_equals_full_integration_for_a_uniform_strain() -> None:
 @pytest.mark.slow
 def test_strip_footing_collapse_pressure_against_prandtl(verification) -> None:  # type: ignore[no-untyped-def]
     """φ = 20°, c = 10 kPa (q_u = 148.3 kPa), cells B/20 around the footing (1,118 cells):
-    the settled collapse pressure is 6.9 % above Prandtl's. Not the 5 % of issue #17: the
+    the settled collapse pressure is 7.0 % above Prandtl's. Not the 5 % of issue #17: the
     fully integrated (B-bar) hexahedra converge to Prandtl's value at about first order in the
-    cell size (+12.2 % at B/10, +6.9 % at B/20, measured 2026-12-17), so 5 % needs cells of
+    cell size (+12.2 % at B/10, +7.0 % at B/20, measured 2026-12-17), so 5 % needs cells of
     about B/35, some 4× this test's time. The record must also have settled (the last two
     samples within 0.1 %) and the pressure not fall below Prandtl's by more than 1 % (the
     displacement-based solution approaches it from above)."""
