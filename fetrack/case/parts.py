@@ -45,6 +45,14 @@ class Plane(StrEnum):
     VERTICAL = "vertical"  # the vertical plane x–z only: uz and ry per node
 
 
+class MixedStep(StrEnum):
+    """How the step of a tension-free track under a vehicle is computed."""
+
+    AUTO = "auto"  # compiled when the model is one it serves (no 3D substructure, a chain)
+    COMPILED = "compiled"  # one compiled call per step, banded Cholesky (small models)
+    NUMPY = "numpy"  # numpy operations and the sparse direct solver
+
+
 class StableStepMethod(StrEnum):
     """How a run finds the explicit soil's stability bound (its automatic time step)."""
 
@@ -93,6 +101,7 @@ class Analysis(CaseModel):
     solver: SolverName = SolverName.AUTO
     mass: MassKind = MassKind.CONSISTENT
     plane: Plane = Plane.SPATIAL
+    mixed_step: MixedStep = MixedStep.AUTO
 
     @model_validator(mode="after")
     def _dynamic_needs_end(self) -> Self:

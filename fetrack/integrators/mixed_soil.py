@@ -57,6 +57,12 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from fetrack.errors import SolverError
+from fetrack.integrators.compiled_step import (
+    MAX_BANDWIDTH,
+    CompiledTrackStep,
+    bandwidth_permutation,
+    compiled_step_unavailable,
+)
 from fetrack.integrators.mixed import ContactRows, rows_dot, solve_contact
 from fetrack.integrators.newmark import Newmark, NewmarkParameters, NewmarkState
 from fetrack.integrators.open_rows import OpenRows, rows_matrix
@@ -303,6 +309,12 @@ class TrackSoilIntegrator:
         Most open rows held as a low-rank update of the factorised effective matrix; beyond
         that the base is refactorised with the current open set
         (:class:`~fetrack.integrators.open_rows.OpenRows`).
+    compiled
+        Step with :class:`~fetrack.integrators.compiled_step.CompiledTrackStep` (the same
+        step, its track arithmetic compiled, the track solved with a banded Cholesky factor):
+        ``True`` (``ValueError`` when the model is not one it serves), ``False`` (numpy), or
+        ``None``: compiled when the model is one it serves and its bandwidth is at most
+        :data:`~fetrack.integrators.compiled_step.MAX_BANDWIDTH`.
     """
 
     def __init__(
@@ -325,6 +337,7 @@ class TrackSoilIntegrator:
         max_interface_iterations: int = 50,
         implicit_soil: ImplicitSoil | None = None,
         open_capacity: int = 256,
+        compiled: bool | None = False,
     ) -> None:
         n_t = int(track_stiffness.shape[0])
         m_s = np.asarray(soil_mass, dtype=np.float64)
@@ -413,11 +426,22 @@ class TrackSoilIntegrator:
         self.max_open_pairs = 0  # most pairs open at the end of a step so far
         self._row_gap = -interface.row_gap  # P = −k (u_t − u_s − _row_gap) − c (v_t − v_s)
         self._tangential = ~np.asarray(interface.normal, dtype=bool)
+        self.compiled_step = _compiled_step(self, compiled, open_capacity)
 
     @property
     def dt(self) -> float:
         """Time step, s."""
         return self.track.dt
+
+    @property
+    def partner(self) -> IntArray:
+        """``(m,)`` each interface row's second implicit DOF, or ``-1``."""
+        return self._partner
+
+    @property
+    def vehicle_incidence(self) -> FloatArray:
+        """``(w, n_v)`` ``B``: the wheels' heights ``B q`` (empty without a vehicle)."""
+        return self._B
 
     def close(self) -> None:
         """Release the track factorisations."""
@@ -427,16 +451,31 @@ class TrackSoilIntegrator:
     def checkpoint_state(self) -> dict[str, Any]:
         """What a resumed run needs beyond the step state: the open rows' base and caches
         (:class:`~fetrack.integrators.open_rows.OpenRows`) and the lift-off counter."""
+        if self.compiled_step is not None:
+            return {
+                "max_open_pairs": self.max_open_pairs,
+                "compiled": self.compiled_step.checkpoint_state(),
+            }
         return {"max_open_pairs": self.max_open_pairs, "rows": self._rows.checkpoint_state()}
 
     def restore_checkpoint_state(self, state: dict[str, Any]) -> None:
         """Take back what :meth:`checkpoint_state` saved."""
         self.max_open_pairs = int(state["max_open_pairs"])
-        self._rows.restore_checkpoint_state(state["rows"])
+        if ("compiled" in state) != (self.compiled_step is not None):
+            raise ValueError(
+                "checkpoint: written by the other step kernel (analysis.mixed_step); resume "
+                "with the one that wrote it"
+            )
+        if self.compiled_step is not None:
+            self.compiled_step.restore_checkpoint_state(state["compiled"])
+        else:
+            self._rows.restore_checkpoint_state(state["rows"])
 
     @property
     def rebases(self) -> int:
         """How often the open rows' base was refactorised (or reset to ``K_eff``)."""
+        if self.compiled_step is not None:
+            return self.compiled_step.rebases
         return self._rows.rebases
 
     # ------------------------------------------------------------------ helpers
@@ -574,6 +613,8 @@ class TrackSoilIntegrator:
 
     def step(self, state: TrackSoilState) -> TrackSoilState:
         """Advance one step (see the module docstring)."""
+        if self.compiled_step is not None:
+            return self.compiled_step.step(state)
         itf = self.interface
         k, c = itf.stiffness, itf.damping
         t1 = state.time + self.dt
@@ -729,3 +770,21 @@ class TrackSoilIntegrator:
             self.n_track,
             slip,
         )
+
+
+def _compiled_step(
+    integ: TrackSoilIntegrator, compiled: bool | None, capacity: int
+) -> CompiledTrackStep | None:
+    """The compiled step of ``integ`` as ``compiled`` asks (see the class parameters)."""
+    if compiled is False:
+        return None
+    why = compiled_step_unavailable(integ)
+    if why is not None:
+        if compiled:
+            raise ValueError(f"the compiled step does not serve this model: {why}")
+        return None
+    if compiled is None:
+        _, bw = bandwidth_permutation(integ.track.effective_matrix)
+        if bw > MAX_BANDWIDTH:
+            return None
+    return CompiledTrackStep(integ, capacity)

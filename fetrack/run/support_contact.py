@@ -23,11 +23,12 @@ lift-off caused (``interface_rebases``). A modal analysis linearises about close
 from __future__ import annotations
 
 import time as _time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from fetrack.case import VEHICLE_QUANTITIES, InitialState
+from fetrack.case import VEHICLE_QUANTITIES, InitialState, MixedStep
 from fetrack.errors import CaseError
 from fetrack.integrators.mixed_soil import (
     Interface,
@@ -190,6 +191,34 @@ def _interface(rows: TensionFreeRows) -> Interface:
     )
 
 
+def _integrator(
+    model: Model,
+    force: Callable[[float], FloatArray],
+    vehicle_part: VehiclePart | None,
+    compiled: bool | None,
+) -> TrackSoilIntegrator:
+    """The mixed integrator of the tension-free track (``compiled``: its step kernel)."""
+    a = model.case.analysis
+    ops = track_operators(model)
+    rows = _rows(model)
+    k_rows, c_rows = rows.matrices(ops.n_dofs)
+    return TrackSoilIntegrator(
+        ops.mass,
+        ops.damping - c_rows,
+        ops.stiffness - k_rows,
+        np.zeros(0),
+        np.zeros((0, 0)),
+        None,
+        _interface(rows),
+        time_grid(model).dt,
+        track_force=force,
+        vehicle=vehicle_part,
+        parameters=NewmarkParameters(a.newmark.beta, a.newmark.gamma),
+        solver=a.solver.value,
+        compiled=compiled,
+    )
+
+
 def build_support_contact_system(model: Model) -> SupportContactSystem:
     """The tension-free track (with the case's vehicle, if any) at its initial state."""
     case = model.case
@@ -219,26 +248,21 @@ def build_support_contact_system(model: Model) -> SupportContactSystem:
         u0 = statics.solve(force(0.0)).u
     else:
         u0 = np.zeros(ops.n_dofs)
-    k_rows, c_rows = rows.matrices(ops.n_dofs)
     vehicle_part = None
     if setup is not None:
         vehicle_part = VehiclePart(
             setup.vehicle, setup.contact, setup.rows, setup.wheel_x, setup.irregularity
         )
-    integ = TrackSoilIntegrator(
-        ops.mass,
-        ops.damping - c_rows,
-        ops.stiffness - k_rows,
-        np.zeros(0),
-        np.zeros((0, 0)),
-        None,
-        _interface(rows),
-        grid.dt,
-        track_force=force,
-        vehicle=vehicle_part,
-        parameters=NewmarkParameters(a.newmark.beta, a.newmark.gamma),
-        solver=a.solver.value,
-    )
+    compiled = {MixedStep.AUTO: None, MixedStep.COMPILED: True, MixedStep.NUMPY: False}
+    try:
+        integ = _integrator(model, force, vehicle_part, compiled[a.mixed_step])
+    except ValueError as err:
+        if a.mixed_step is not MixedStep.COMPILED:
+            raise
+        raise CaseError(
+            f"case '{case.name}': analysis.mixed_step = 'compiled': {err}; allowed: "
+            "'auto', 'numpy'"
+        ) from None
     initial = integ.init(u0, np.zeros(0), q0, f0)
     wheels = WheelRecords(setup, case.probes, grid.n_steps, integ)
     track_probes = make_probes(
