@@ -29,6 +29,7 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 from fetrack.errors import SolverError
 from fetrack.integrators.newmark import NewmarkState
 from fetrack.integrators.open_rows import rows_matrix
+from fetrack.integrators.zhai import ZhaiState
 
 if TYPE_CHECKING:
     from fetrack.integrators.mixed_soil import TrackSoilIntegrator, TrackSoilState
@@ -41,6 +42,9 @@ IntArray = NDArray[np.int64]
 #: Largest bandwidth (after reverse Cuthill–McKee) the automatic choice compiles: the band
 #: factor holds ``n (b + 1)`` numbers and a solve costs ``~4 n b`` operations.
 MAX_BANDWIDTH = 64
+
+#: Steps whose wheel positions, contact rows and irregularities are computed in one call.
+WHEEL_CHUNK = 256
 
 #: Most times one step may go back to Python for columns or a new base before it is a failure.
 _MAX_RESUMES = 64
@@ -196,6 +200,9 @@ class CompiledTrackStep:
         self.rebases = 0
         self.column_solves = 0
         self.stamp = 0
+        self._chunk: tuple[FloatArray, IntArray, FloatArray, NDArray[np.bool_], FloatArray] | None
+        self._chunk = None
+        self._chunk_next = 0
         self._reset_columns()
 
     @staticmethod
@@ -330,6 +337,32 @@ class CompiledTrackStep:
         self.stamp = int(state["stamp"])
 
     # ------------------------------------------------------------------ the step
+    def _wheels(self, t1: float) -> tuple[IntArray, FloatArray, NDArray[np.bool_], FloatArray]:
+        """The wheels' contact rows and irregularity at ``t1``, computed for
+        :data:`WHEEL_CHUNK` steps at once (the step times follow ``t + Δt`` as the states'
+        do; a time not in the chunk, e.g. after a restart, starts a new one)."""
+        chunk = self._chunk
+        k = self._chunk_next
+        if chunk is None or k >= chunk[0].size or chunk[0][k] != t1:
+            vehicle = self.integ.vehicle
+            assert vehicle is not None
+            times = [t1]
+            for _ in range(WHEEL_CHUNK - 1):
+                times.append(times[-1] + self.integ.dt)
+            x = np.stack([vehicle.wheel_x(t) for t in times])
+            dofs, coef, active = vehicle.contact_rows(x)
+            chunk = (
+                np.array(times),
+                np.ascontiguousarray(dofs, dtype=np.int64),
+                np.ascontiguousarray(coef, dtype=np.float64),
+                np.ascontiguousarray(active, dtype=np.bool_),
+                np.asarray(vehicle.irregularity(x), dtype=np.float64),
+            )
+            self._chunk = chunk
+            k = 0
+        self._chunk_next = k + 1
+        return chunk[1][k], chunk[2][k], chunk[3][k], chunk[4][k]
+
     def step(self, state: TrackSoilState) -> TrackSoilState:
         """Advance one step: :meth:`TrackSoilIntegrator.step` for this model."""
         from fetrack.integrators.mixed_soil import TrackSoilState
@@ -340,7 +373,6 @@ class CompiledTrackStep:
         assert vehicle is not None and zhai is not None and state.vehicle is not None
         k = self._k
         t1 = state.time + integ.dt
-        us1, vs1 = integ.soil.predict(state.soil)
         rest = self.row_gap if state.slip is None else self.row_gap + state.slip
         soil_side = self.k_row * rest
         tr = state.implicit
@@ -360,11 +392,8 @@ class CompiledTrackStep:
             hist_vec,
         )
         q1, qd1 = zhai.predict(state.vehicle)
-        x = vehicle.wheel_x(t1)
-        dofs, coef, active = vehicle.contact_rows(x)
-        dofs = np.ascontiguousarray(dofs, dtype=np.int64)
-        coef = np.ascontiguousarray(coef, dtype=np.float64)
-        ext_delta = vehicle.irregularity(x) - integ.vehicle_incidence @ q1
+        dofs, coef, active, irr = self._wheels(t1)
+        ext_delta = irr - integ.vehicle_incidence @ q1
         w = dofs.shape[0]
         is_open = state.open.copy()
         guess = np.ascontiguousarray(state.contact_force, dtype=np.float64)
@@ -448,7 +477,9 @@ class CompiledTrackStep:
             slip[moving] = bu[moving]
         v1, a1 = k.newmark_finish(u1, tr.displacement, tr.velocity, tr.acceleration, self.coef)
         tstate = NewmarkState(t1, u1, v1, a1)
-        sstate = integ.soil.correct(state.soil, us1, vs1, integ.soil_load(t1, p_eff))
+        # no solid DOF (compiled_step_unavailable): the substructure's state only counts steps
+        soil = state.soil
+        sstate = ZhaiState(t1, soil.u, soil.v, soil.a, soil.a, soil.step + 1)
         vf = vehicle.vehicle.gravity_force + integ.vehicle_incidence.T @ force
         vstate = zhai.correct(state.vehicle, q1, qd1, vf)
         integ.timing["steps"] += 1

@@ -117,6 +117,9 @@ class EnvelopeTracker:
     Interpolated values lie between two samples, so the extreme of the envelope over x is the
     extreme of the sampled forces while the wheel was on the rail.
 
+    The wheels' binning runs compiled (:func:`fetrack.kernels.envelopes.fold_wheels`);
+    ``compiled = False`` runs its numpy/Python reference (the same numbers, bit for bit).
+
     Raises
     ------
     CaseError
@@ -128,7 +131,9 @@ class EnvelopeTracker:
         model: Model,
         reference: NDArray[np.float64] | None = None,
         wheels: Sequence[tuple[str, str]] | None = None,
+        compiled: bool = True,
     ) -> None:
+        self.compiled = compiled
         # (spec, x (n,) m, what to read, kind): see _Kind
         self.specs: list[tuple[EnvelopeSpec, NDArray[np.float64], Any, _Kind]] = []
         for i, env in enumerate(model.case.envelopes):
@@ -136,6 +141,7 @@ class EnvelopeTracker:
         # wheel quantities: one row per wheel on the envelope's rail, set up with the wheels
         self.wheels: list[tuple[str, str]] | None = None
         self.rows: list[list[int] | None] = [None] * len(self.specs)
+        self._wheel_rows: dict[int, NDArray[np.int64]] = {}
         self.lo = [np.full(s[1].size, np.inf) for s in self.specs]
         self.hi = [np.full(s[1].size, -np.inf) for s in self.specs]
         if wheels is not None:
@@ -152,6 +158,7 @@ class EnvelopeTracker:
             if kind in _WHEEL_KINDS:
                 rows = [j for j, (_, rail) in enumerate(wheels) if rail == env.rail]
                 self.rows[i] = rows
+                self._wheel_rows[i] = np.array(rows, dtype=np.int64)
                 self.lo[i] = np.full((len(rows), x.size), np.inf)
                 self.hi[i] = np.full((len(rows), x.size), -np.inf)
 
@@ -229,6 +236,15 @@ class EnvelopeTracker:
     ) -> None:
         xs, fs = wheels
         last_wheels = self._last_wheels.get(kind)
+        if self.compiled:
+            from fetrack.kernels.envelopes import fold_wheels
+
+            rows = self._wheel_rows.get(i, np.zeros(0, dtype=np.int64))
+            xp, fp = (xs, fs) if last_wheels is None else last_wheels
+            fold_wheels(
+                x, self.lo[i], self.hi[i], rows, xs, fs, xp, fp, last_wheels is not None
+            )
+            return
         first, last = float(x[0]), float(x[-1])
         # every wheel's node and swept stretch at once (the loop below only folds them in)
         node_after = np.searchsorted(x, xs)

@@ -117,12 +117,15 @@ def vehicle_setup(model: Model) -> VehicleSetup:
         return x_start + spec.direction.sign * (spec.speed * t - offsets)
 
     def rows(x: FloatArray) -> tuple[NDArray[np.int64], FloatArray, NDArray[np.bool_]]:
-        dofs = np.zeros((x.size, 4), dtype=np.int64)
-        coef = np.zeros((x.size, 4))
+        # x (w,) or (k, w) (k steps at once: the compiled step asks for many in one call)
+        dofs = np.zeros((*x.shape, 4), dtype=np.int64)
+        coef = np.zeros((*x.shape, 4))
         on = (x >= x_min) & (x <= x_max)
         for rail, idx in by_rail.items():
-            interp = model.rail_interpolation(rail, np.clip(x[idx], x_min, x_max))
-            dofs[idx], coef[idx] = interp.dofs, interp.coefficients
+            xr = np.clip(x[..., idx], x_min, x_max)
+            interp = model.rail_interpolation(rail, xr.ravel())
+            dofs[..., idx, :] = interp.dofs.reshape(*xr.shape, 4)
+            coef[..., idx, :] = interp.coefficients.reshape(*xr.shape, 4)
         return dofs, coef, on
 
     return VehicleSetup(vehicle, contact, rails, wheel_x, rows, irregularity_function(case, rails))
