@@ -43,6 +43,9 @@ IntArray = NDArray[np.int64]
 #: factor holds ``n (b + 1)`` numbers and a solve costs ``~4 n b`` operations.
 MAX_BANDWIDTH = 64
 
+#: Memory for the cached columns of the wheels' DOFs against the base, bytes.
+DOF_COLUMN_BYTES = 64e6
+
 #: Steps whose wheel positions, contact rows and irregularities are computed in one call.
 WHEEL_CHUNK = 256
 
@@ -195,7 +198,9 @@ class CompiledTrackStep:
         self.hertz_k = np.ascontiguousarray(integ.vehicle.contact.stiffness, dtype=np.float64)
         w = int(np.asarray(integ.vehicle_incidence).shape[0])
         self._need = np.zeros(1 + max(m, 4 * w), dtype=np.int64)
-        self._dof_capacity = 4 * w + 64
+        # every rail DOF's column kept while memory allows: each following wheel of a train
+        # finds the columns of the nodes the leading one solved (64 kept: one solve per wheel)
+        self._dof_capacity = max(4 * w + 64, min(n, int(DOF_COLUMN_BYTES // (8 * n))))
         self.base = np.zeros(m, dtype=bool)
         self.rebases = 0
         self.column_solves = 0
