@@ -225,6 +225,7 @@ class CompiledTrackStep:
         self.dof_slot = np.full(n, -1, dtype=np.int64)
         self.dof_owner = np.full(self._dof_capacity, -1, dtype=np.int64)
         self.dof_columns = np.zeros((self._dof_capacity, n))
+        self.dof_projections = np.zeros((self._dof_capacity, m))
         self.dof_stamp = np.full(self._dof_capacity, -1, dtype=np.int64)
         self.row_slot = np.full(m, -1, dtype=np.int64)
         self.row_owner = np.full(self.capacity, -1, dtype=np.int64)
@@ -255,6 +256,7 @@ class CompiledTrackStep:
         self.dof_owner[slots] = dofs
         self.dof_slot[dofs] = slots
         self.dof_columns[slots] = sol.T
+        self.dof_projections[slots] = self._b_dot(sol).T
         self.dof_stamp[slots] = self.stamp
 
     def _b_dot(self, x: FloatArray) -> FloatArray:
@@ -308,6 +310,7 @@ class CompiledTrackStep:
                     "dof_slot",
                     "dof_owner",
                     "dof_columns",
+                    "dof_projections",
                     "dof_stamp",
                     "row_slot",
                     "row_owner",
@@ -329,6 +332,7 @@ class CompiledTrackStep:
             "dof_slot",
             "dof_owner",
             "dof_columns",
+            "dof_projections",
             "dof_stamp",
             "row_slot",
             "row_owner",
@@ -431,6 +435,7 @@ class CompiledTrackStep:
                 rest,
                 self.dof_slot,
                 self.dof_columns,
+                self.dof_projections,
                 self.row_slot,
                 self.row_columns,
                 self.row_projections,

@@ -239,6 +239,7 @@ def track_step(
     # the caches: columns of the wheels' DOFs and of the rows against the base
     dof_slot: IntArray,
     dof_columns: FloatArray,
+    dof_projections: FloatArray,
     row_slot: IntArray,
     row_columns: FloatArray,
     row_projections: FloatArray,
@@ -331,19 +332,9 @@ def track_step(
     band_solve_into(ab, perm, rhs_b, y0, work)
     by0 = np.empty(m)
     _b_dot(y0, track_dofs, partner, by0)
-    gw = np.zeros((w, n))  # row j: wheel j's column (contiguous)
-    for j in range(w):
-        if not active[j]:
-            continue
-        for q in range(nq):
-            c = coef[j, q]
-            if c != 0.0:
-                col = dof_columns[dof_slot[dofs[j, q]]]
-                for i in range(n):
-                    gw[j, i] += col[i] * c
-    bgw = np.empty((w, m))  # row j: bᵀ of wheel j's column at every interface row
-    for j in range(w):
-        _b_dot(gw[j], track_dofs, partner, bgw[j])
+    # the wheels' columns G_w = K_b⁻¹ Nᵀ are never formed: bᵀ G_w from the DOF columns'
+    # projections, Nᵀ G_w from their entries at the rows' DOFs, G_w F as one solve at the end
+    bgw = np.zeros((w, m))  # row j: bᵀ of wheel j's column at every interface row
     ny0 = np.zeros(w)
     ngw = np.zeros((w, w))
     for j in range(w):
@@ -351,13 +342,29 @@ def track_step(
             continue
         s = 0.0
         for q in range(nq):
-            s += coef[j, q] * y0[dofs[j, q]]
+            c = coef[j, q]
+            s += c * y0[dofs[j, q]]
+            if c != 0.0:
+                proj = dof_projections[dof_slot[dofs[j, q]]]
+                row = bgw[j]
+                for i in range(m):
+                    row[i] += proj[i] * c
         ny0[j] = s
-        for l in range(w):
-            s = 0.0
-            for q in range(nq):
-                s += coef[j, q] * gw[l, dofs[j, q]]
-            ngw[j, l] = s
+    for l in range(w):
+        if not active[l]:
+            continue
+        for q2 in range(nq):
+            c2 = coef[l, q2]
+            if c2 == 0.0:
+                continue
+            col = dof_columns[dof_slot[dofs[l, q2]]]
+            for j in range(w):
+                if not active[j]:
+                    continue
+                s = 0.0
+                for q in range(nq):
+                    s += coef[j, q] * col[dofs[j, q]]
+                ngw[j, l] += c2 * s
     open_rows = np.empty(m, dtype=np.bool_)
     rows = np.empty(m, dtype=np.int64)
     slots = np.empty(m, dtype=np.int64)
@@ -495,12 +502,16 @@ def track_step(
     if not settled:
         return STATUS_NOT_SETTLED
     # -- u = y0 − G_w F − H_Δ (z0 − Z1 F)
-    for i in range(n):
-        u1[i] = y0[i]
+    load = np.zeros(n)
     for j in range(w):
-        fj = force[j]
-        for i in range(n):
-            u1[i] -= gw[j, i] * fj
+        if not active[j]:
+            continue
+        for q in range(nq):
+            if coef[j, q] != 0.0:
+                load[dofs[j, q]] += coef[j, q] * force[j]
+    band_solve_into(ab, perm, load, u1, work)
+    for i in range(n):
+        u1[i] = y0[i] - u1[i]
     for a in range(r):
         s = z0[a]
         for j in range(w):
