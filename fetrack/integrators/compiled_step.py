@@ -18,7 +18,8 @@ track DOF and the ground, no explicit or implicit solid DOFs) with a vehicle:
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
@@ -31,8 +32,10 @@ from fetrack.integrators.newmark import NewmarkState
 from fetrack.integrators.open_rows import rows_matrix
 from fetrack.integrators.zhai import ZhaiState
 
-if TYPE_CHECKING:
-    from fetrack.integrators.mixed_soil import TrackSoilIntegrator, TrackSoilState
+# The integrator and its state (fetrack.integrators.mixed_soil, which imports this module):
+# typed as Any here to keep the import graph acyclic.
+TrackSoilIntegrator = Any
+TrackSoilState = Any
 
 __all__ = ["MAX_BANDWIDTH", "BandedFactor", "CompiledTrackStep", "compiled_step_unavailable"]
 
@@ -143,9 +146,14 @@ class CompiledTrackStep:
     capacity
         Most rows held in the low-rank update before the base moves (the integrator's
         ``open_capacity``).
+    state_type
+        The integrator's state class (:class:`~fetrack.integrators.mixed_soil.TrackSoilState`).
     """
 
-    def __init__(self, integ: TrackSoilIntegrator, capacity: int) -> None:
+    def __init__(
+        self, integ: TrackSoilIntegrator, capacity: int, state_type: Callable[..., Any]
+    ) -> None:
+        self._state_type = state_type
         from fetrack.kernels import mixed_step
 
         why = compiled_step_unavailable(integ)
@@ -374,8 +382,6 @@ class CompiledTrackStep:
 
     def step(self, state: TrackSoilState) -> TrackSoilState:
         """Advance one step: :meth:`TrackSoilIntegrator.step` for this model."""
-        from fetrack.integrators.mixed_soil import TrackSoilState
-
         integ = self.integ
         vehicle = integ.vehicle
         zhai = integ.vehicle_zhai
@@ -493,7 +499,7 @@ class CompiledTrackStep:
         vf = vehicle.vehicle.gravity_force + integ.vehicle_incidence.T @ force
         vstate = zhai.correct(state.vehicle, q1, qd1, vf)
         integ.timing["steps"] += 1
-        return TrackSoilState(
+        new: TrackSoilState = self._state_type(
             t1,
             tstate,
             sstate,
@@ -507,3 +513,4 @@ class CompiledTrackStep:
             integ.n_track,
             slip,
         )
+        return new

@@ -787,4 +787,4 @@ def _compiled_step(
         _, bw = bandwidth_permutation(integ.track.effective_matrix)
         if bw > MAX_BANDWIDTH:
             return None
-    return CompiledTrackStep(integ, capacity)
+    return CompiledTrackStep(integ, capacity, TrackSoilState)
