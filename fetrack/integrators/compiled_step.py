@@ -90,9 +90,7 @@ class BandedFactor:
         The matrix is not positive definite.
     """
 
-    def __init__(
-        self, matrix: sp.spmatrix | sp.sparray, perm: IntArray | None = None
-    ) -> None:
+    def __init__(self, matrix: sp.spmatrix | sp.sparray, perm: IntArray | None = None) -> None:
         from fetrack.kernels.banded import band_solve
 
         a = sp.csr_matrix(matrix)
@@ -111,7 +109,9 @@ class BandedFactor:
         try:
             self.ab = np.ascontiguousarray(sla.cholesky_banded(ab, lower=True))
         except np.linalg.LinAlgError as err:
-            raise SolverError(f"banded Cholesky: the matrix is not positive definite ({err})")
+            raise SolverError(
+                f"banded Cholesky: the matrix is not positive definite ({err})"
+            ) from err
         self.n = n
         self._band_solve = band_solve
 

@@ -74,9 +74,6 @@ def fold_wheels(
         start = np.searchsorted(x, min(xp, xc), side="right")
         stop = np.searchsorted(x, max(xp, xc))
         for i in range(start, stop):
-            if on_p and on_c:
-                val = fp + (fc - fp) * (x[i] - xp) / (xc - xp)
-            else:
-                val = fc if on_c else fp
+            val = fp + (fc - fp) * (x[i] - xp) / (xc - xp) if on_p and on_c else fc if on_c else fp
             lo[row, i] = min(lo[row, i], val)
             hi[row, i] = max(hi[row, i], val)

@@ -350,21 +350,21 @@ def track_step(
                 for i in range(m):
                     row[i] += proj[i] * c
         ny0[j] = s
-    for l in range(w):
-        if not active[l]:
+    for jj in range(w):
+        if not active[jj]:
             continue
         for q2 in range(nq):
-            c2 = coef[l, q2]
+            c2 = coef[jj, q2]
             if c2 == 0.0:
                 continue
-            col = dof_columns[dof_slot[dofs[l, q2]]]
+            col = dof_columns[dof_slot[dofs[jj, q2]]]
             for j in range(w):
                 if not active[j]:
                     continue
                 s = 0.0
                 for q in range(nq):
                     s += coef[j, q] * col[dofs[j, q]]
-                ngw[j, l] += c2 * s
+                ngw[j, jj] += c2 * s
     open_rows = np.empty(m, dtype=np.bool_)
     rows = np.empty(m, dtype=np.int64)
     slots = np.empty(m, dtype=np.int64)
@@ -455,11 +455,11 @@ def track_step(
                     for b in range(r):
                         s += nh[j, b] * z0[b]
                     d0[j] -= s
-                    for l in range(w):
+                    for jj in range(w):
                         s = 0.0
                         for b in range(r):
-                            s += nh[j, b] * z1[b, l]
-                        comp[j, l] -= s
+                            s += nh[j, b] * z1[b, jj]
+                        comp[j, jj] -= s
             for j in range(w):
                 d0[j] = d0[j] + ext_delta[j]
             its = hertz_solve(d0, comp, hertz_k, guess, force, delta, 1e-10, 60)
@@ -471,13 +471,13 @@ def track_step(
             # bᵀ G F with G = G_w − H_Δ Z1: (bᵀ G_w) F − P_Δ (Z1 F), never forming bᵀ G
             for i in range(m):
                 s = 0.0
-                for l in range(w):
-                    s += bgw[l, i] * force[l]
+                for jj in range(w):
+                    s += bgw[jj, i] * force[jj]
                 bu[i] -= s
             for b in range(r):
                 s = 0.0
-                for l in range(w):
-                    s += z1[b, l] * force[l]
+                for jj in range(w):
+                    s += z1[b, jj] * force[jj]
                 proj = row_projections[slots[b]]
                 for i in range(m):
                     bu[i] += proj[i] * s

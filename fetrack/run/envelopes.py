@@ -240,9 +240,9 @@ class EnvelopeTracker:
             from fetrack.kernels.envelopes import fold_wheels
 
             rows = self._wheel_rows.get(i, np.zeros(0, dtype=np.int64))
-            xp, fp = (xs, fs) if last_wheels is None else last_wheels
+            prev_x, prev_f = (xs, fs) if last_wheels is None else last_wheels
             fold_wheels(
-                x, self.lo[i], self.hi[i], rows, xs, fs, xp, fp, last_wheels is not None
+                x, self.lo[i], self.hi[i], rows, xs, fs, prev_x, prev_f, last_wheels is not None
             )
             return
         first, last = float(x[0]), float(x[-1])

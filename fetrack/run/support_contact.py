@@ -260,8 +260,7 @@ def build_support_contact_system(model: Model) -> SupportContactSystem:
         if a.mixed_step is not MixedStep.COMPILED:
             raise
         raise CaseError(
-            f"case '{case.name}': analysis.mixed_step = 'compiled': {err}; allowed: "
-            "'auto', 'numpy'"
+            f"case '{case.name}': analysis.mixed_step = 'compiled': {err}; allowed: 'auto', 'numpy'"
         ) from None
     initial = integ.init(u0, np.zeros(0), q0, f0)
     wheels = WheelRecords(setup, case.probes, grid.n_steps, integ)
