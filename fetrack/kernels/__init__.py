@@ -13,6 +13,14 @@ numpy/scipy reference it is tested against (``tests/test_kernels.py``):
 * :func:`zhai_predict` / :func:`zhai_correct` — the fused vector updates of Zhai's explicit scheme
   (one pass over memory instead of ~10 numpy passes). Reference: the numpy expressions in
   :mod:`fetrack.integrators.zhai`, which they reproduce bit for bit.
+* :func:`~fetrack.kernels.mixed_step.track_step` — the track part of one step of a
+  tension-free track under a vehicle (:mod:`fetrack.integrators.compiled_step`). Reference: the
+  numpy step of :class:`~fetrack.integrators.mixed_soil.TrackSoilIntegrator`
+  (``tests/test_compiled_step.py``, histories to round-off).
+* :func:`~fetrack.kernels.banded.band_solve` — back-substitution with a banded Cholesky factor.
+  Reference: ``scipy.linalg.cho_solve_banded``.
+* :func:`~fetrack.kernels.envelopes.fold_wheels` — the wheels' envelopes along x. Reference: the
+  Python loop of :class:`~fetrack.run.envelopes.EnvelopeTracker` (bit for bit).
 
 DOF layout
 ----------
@@ -46,7 +54,9 @@ Modules
 * :mod:`fetrack.kernels.hex_operator` — :class:`HexStiffnessOperator`,
   :func:`make_stiffness_operator`;
 * :mod:`fetrack.kernels.csr` — :func:`assemble_hex_csr`, :class:`ParallelCsrOperator`;
-* :mod:`fetrack.kernels.vectors` — :func:`zhai_predict`, :func:`zhai_correct`.
+* :mod:`fetrack.kernels.vectors` — :func:`zhai_predict`, :func:`zhai_correct`;
+* :mod:`fetrack.kernels.mixed_step`, :mod:`fetrack.kernels.banded`,
+  :mod:`fetrack.kernels.envelopes` — imported by their users when needed.
 """
 
 from fetrack.kernels._numba import get_num_threads, max_threads, set_num_threads, threading_layer
