@@ -16,6 +16,17 @@ solve, is limited to factorisations with perturbed pivots (see ``_PardisoFactori
 
 If pypardiso cannot be imported or MKL cannot be loaded, :attr:`SolverKind.AUTO` falls back to
 scipy's SuperLU without a warning (a ``logging`` debug record says why).
+
+Small factors under ``AUTO``: a PARDISO back-substitution has a fixed cost of a few ms per call
+beyond reading its factor, which dominates when the factor is small. Measured on the quick
+reference case's implicit matrix (13,702 DOFs, PARDISO Cholesky 1.11 M factor entries,
+benchmarks/bench_track_solve.py): PARDISO 4.0 ms CPU per solve, SuperLU's symmetric mode 2.7 ms
+with twice the entries; on the full one (76,246 DOFs, 15.8 M entries) PARDISO 45 ms, SuperLU
+57 ms. So ``AUTO`` with ``symmetric=True`` hands a matrix whose PARDISO Cholesky factor has at
+most :data:`SMALL_FACTOR_ENTRIES` entries to SuperLU, unless SuperLU's L + U would exceed
+:data:`SMALL_FACTOR_FILL_RATIO` times PARDISO's factor (a poor ordering for that matrix). The
+choice depends only on the matrix (fill counts), never on timings: two runs of one case use the
+same back-end and give the same bits.
 """
 
 from __future__ import annotations
@@ -52,6 +63,15 @@ DEFAULT_CHECK_TOL = 1e-6
 
 #: Relative asymmetry ``max|A - Aᵀ| / max|A|`` above which ``symmetric=True`` is refused.
 SYMMETRY_RTOL = 1e-10
+
+#: ``AUTO`` + ``symmetric=True``: most PARDISO Cholesky factor entries for which SuperLU is used
+#: (module docstring; between the measured 1.11 M, where SuperLU is 1.5x faster per solve, and
+#: 15.8 M, where PARDISO is 1.3x faster).
+SMALL_FACTOR_ENTRIES = 2_000_000
+
+#: ... as long as SuperLU's ``L + U`` entries are at most this multiple of PARDISO's factor
+#: (measured 2.0 on the quick reference matrix: both triangles of one symmetric factor).
+SMALL_FACTOR_FILL_RATIO = 2.5
 
 
 class SolverKind(enum.Enum):
@@ -641,6 +661,22 @@ def _residual_check(fact: Factorization, csr: sp.csr_array, tol: float) -> None:
         )
 
 
+def _small_factor_to_superlu(fact: Factorization, csr: sp.csr_array) -> Factorization:
+    """SuperLU's factors instead of a small PARDISO Cholesky's (module docstring), or ``fact``."""
+    if fact.factor_nnz is None or fact.factor_nnz > SMALL_FACTOR_ENTRIES:
+        return fact
+    try:
+        small = _SuperLUFactorization(csr, symmetric=True)
+    except SolverError:  # SuperLU's pivots say "not positive definite": keep PARDISO's verdict
+        return fact
+    assert small.factor_nnz is not None
+    if small.factor_nnz > SMALL_FACTOR_FILL_RATIO * fact.factor_nnz:
+        small.close()
+        return fact
+    fact.close()
+    return small
+
+
 def factorize(
     matrix: Any,
     kind: SolverKind | str = SolverKind.AUTO,
@@ -656,7 +692,9 @@ def factorize(
         ``(n, n)`` scipy sparse matrix or array (any format) or dense array, real. It is
         copied: changing it afterwards does not affect the factorisation.
     kind
-        Back-end, or its name. ``AUTO`` uses PARDISO when MKL loads, SuperLU otherwise.
+        Back-end, or its name. ``AUTO`` uses PARDISO when MKL loads, SuperLU otherwise; with
+        ``symmetric=True`` also SuperLU when PARDISO's factor is small (at most
+        :data:`SMALL_FACTOR_ENTRIES` entries, module docstring).
     symmetric
         ``True`` declares the matrix symmetric **positive definite** (e.g. a Newmark effective
         matrix). PARDISO then runs a Cholesky factorisation of the upper triangle (mtype 2:
@@ -699,6 +737,8 @@ def factorize(
         library = _load_pardiso()
         assert library is not None  # resolve_solver_kind checked it
         fact = _PardisoFactorization(csr, symmetric, library)
+        if SolverKind(kind) is SolverKind.AUTO and symmetric:
+            fact = _small_factor_to_superlu(fact, csr)
     else:
         fact = _SuperLUFactorization(csr, symmetric)
     if check_tol is not None:

@@ -53,6 +53,7 @@ SCRIPTS: dict[str, list[str]] = {
     ],
     "bench_stable_step.py": ["--quick", "--json", "{tmp}/stable_step.json"],
     "bench_track.py": ["--quick", "--out", "{tmp}/track.json"],
+    "bench_track_solve.py": ["--quick", "--repeat", "2", "--json", "{tmp}/track_solve.json"],
     "compare_commits.py": ["{root}", "{root}", "--quick", "--json", "{tmp}/compare.json"],
     "linsolve_solve_phase.py": ["--quick", "--json", "{tmp}/linsolve.json"],
     "plot_reference_studies.py": ["--quick", "{tmp}/figures"],
@@ -99,6 +100,12 @@ def test_benchmark_script_runs_quick(script: str, tmp_path: Path):
     if script == "bench_stable_step.py":  # the bound is below the power iteration, by < 2 %
         row = json.loads((tmp_path / "stable_step.json").read_text())["rows"][0]
         assert 0.0 <= row["element_below_power_pct"] < 2.0
+    if script == "bench_track_solve.py":  # every double-precision back-end solves the system
+        rows = json.loads((tmp_path / "track_solve.json").read_text())["rows"]
+        double = [r for r in rows if "single" not in r["solver"]]
+        assert len(double) >= 3  # SuperLU's three orderings at least
+        assert all(r["rel_residual"] < 1e-10 for r in double)
+        assert all(r["rel_diff_vs_first"] < 1e-10 for r in double)
     if script == "bench_moving_load.py":
         run = json.loads((tmp_path / "moving_load.json").read_text())["runs"][0]
         assert run["timing"]["stable_step_s"] > 0 and run["soil_stable_dt_s"] > run["dt_s"]

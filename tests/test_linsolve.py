@@ -259,3 +259,28 @@ def test_solve_is_phase_33_only(monkeypatch: pytest.MonkeyPatch) -> None:
     assert phases == [33]
     assert fact.refinement_steps == 0  # a plain back-substitution, no refinement sweeps
     np.testing.assert_allclose(a @ x, rhs, rtol=0, atol=1e-12 * abs(rhs).max())
+
+
+@needs_pardiso
+def test_auto_hands_small_spd_factors_to_superlu(monkeypatch: pytest.MonkeyPatch) -> None:
+    """AUTO + symmetric: SuperLU below the factor-size threshold, PARDISO above it and for LU;
+    every choice solves the system (dense LAPACK as the reference)."""
+    a = random_spd(400, seed=22)
+    rhs = np.random.default_rng(23).standard_normal(400)
+    x_ref = np.linalg.solve(a.toarray(), rhs)
+    atol = 1e-12 * np.abs(x_ref).max()
+    with factorize(a, symmetric=True) as small:
+        assert small.kind is SolverKind.SUPERLU and small.symmetric
+        np.testing.assert_allclose(small.solve(rhs), x_ref, rtol=0, atol=atol)
+    with factorize(a, "pardiso", symmetric=True) as asked:  # an explicit choice is kept
+        assert asked.kind is SolverKind.PARDISO
+    with factorize(a) as lu:  # general LU is never handed over
+        assert lu.kind is SolverKind.PARDISO
+    monkeypatch.setattr(linsolve, "SMALL_FACTOR_ENTRIES", 1000)  # 400 DOFs: ~10k entries
+    with factorize(a, symmetric=True) as large:
+        assert large.kind is SolverKind.PARDISO
+        np.testing.assert_allclose(large.solve(rhs), x_ref, rtol=0, atol=atol)
+    monkeypatch.setattr(linsolve, "SMALL_FACTOR_ENTRIES", 10**9)
+    monkeypatch.setattr(linsolve, "SMALL_FACTOR_FILL_RATIO", 0.5)  # SuperLU's fill too large
+    with factorize(a, symmetric=True) as kept:
+        assert kept.kind is SolverKind.PARDISO
