@@ -83,10 +83,16 @@ def implicit_matrix(quick: bool) -> tuple[sp.csr_array, dict[str, Any]]:
         grid.dt,
         soil_constrained=cm.fixed_dynamic,
         implicit_soil=cm.implicit_soil(),
-        solver="superlu" if quick else "auto",
+        solver="auto",
     )
     a = sp.csr_array(integ.track.effective_matrix)
-    info = {"n_dofs_model": model.n_dofs, "n_track": cm.track.n_dofs, "dt_s": grid.dt}
+    info = {
+        "n_dofs_model": model.n_dofs,
+        "n_track": cm.track.n_dofs,
+        "dt_s": grid.dt,
+        # the back-end a run's solver = "auto" takes for this matrix (fetrack.linsolve)
+        "auto_kind": integ.track.factorization.kind.value,
+    }
     integ.close()
     return a, info
 
