@@ -15,13 +15,21 @@ References (independent of the consist's block assembly):
 from __future__ import annotations
 
 import math
+import tomllib
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
+import tomli_w
 from scipy.optimize import brentq
 from verification_report import VerificationRecorder
 
+from fetrack import cli
+from fetrack.case import Case
+from fetrack.errors import CaseError
+from fetrack.model import build_model
+from fetrack.run.lateral_system import build_lateral_track_system
 from fetrack.vehicle.contact_geometry import WheelsetGeometry
 from fetrack.vehicle.lateral_car import LateralCar, point_rows
 from fetrack.vehicle.lateral_consist import (
@@ -137,8 +145,10 @@ def test_consist_at_the_balance_speed(
         accel = -G * math.sin(phi) - v * v * kappa * math.cos(phi)
         nets.append(abs(net + n * car.total_mass * accel) / weight)
         # the couplers are loaded (yaw articulation 2 κ e against k_ψ) yet internal
+        # hand: the cars follow their tangents, so the articulation is ≈ 2 κ e
         moments = train.consist.coupler_forces(q, curvature=kappa)[:, 4]
-        assert np.all(np.abs(moments) > 0.0)
+        hand = cp.stiffness[4] * 2.0 * kappa * cp.end_distance
+        np.testing.assert_allclose(moments, hand, rtol=0.01)
     assert max(nets) < 1e-6
     verification.record(
         component="consist of 35-DOF lateral cars on rigid track (steady curving)",
@@ -205,3 +215,38 @@ def test_bad_consist_input(car: LateralCar) -> None:
     cs = LateralConsist.build([car, car], tight_lock_coupler())
     with pytest.raises(IndexError, match="car 2"):
         cs.car_slice(2)
+
+
+def _lateral_case(**vehicle: object) -> dict[str, object]:
+    root = Path(__file__).resolve().parents[1]
+    with open(root / "examples/seed002_lateral_car.toml", "rb") as fh:
+        data = tomllib.load(fh)
+    data["vehicle"] = dict(data["vehicle"], **vehicle)
+    return data
+
+
+@pytest.mark.parametrize(
+    ("vehicle", "message"),
+    [
+        ({"lateral_cars": 0}, r"vehicle\.lateral_cars = 0.*\[1, 16\]"),
+        ({"lateral_cars": 17}, r"vehicle\.lateral_cars = 17.*\[1, 16\]"),
+        ({"lateral_cars": 8, "lateral": False}, r"vehicle\.lateral_cars = 8 needs"),
+    ],
+)
+def test_bad_lateral_cars_names_the_field(
+    vehicle: dict[str, object], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = _lateral_case(**vehicle)
+    with pytest.raises(CaseError, match=message):
+        Case.from_dict(data)
+    path = tmp_path / "case.toml"
+    path.write_text(tomli_w.dumps(data), encoding="utf-8")
+    assert cli.main(["check", str(path)]) == cli.EXIT_INPUT == 2
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_flexible_track_consist_is_not_implemented() -> None:
+    case = Case.from_dict(_lateral_case(lateral_cars=8))
+    assert case.vehicle is not None and case.vehicle.lateral_cars == 8
+    with pytest.raises(NotImplementedError, match=r"lateral_cars = 8.*rigid track only"):
+        build_lateral_track_system(build_model(case))

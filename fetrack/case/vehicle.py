@@ -11,6 +11,9 @@ from fetrack.case.base import CaseModel, FiniteFloat, NonNegativeFloat, Positive
 from fetrack.case.loads import RailName, _speed_from_kmh
 from fetrack.vehicle.consist import Car
 
+#: The longest consist of lateral cars (two 8-car units coupled).
+MAX_LATERAL_CARS = 16
+
 
 class Tread(StrEnum):
     """Wheel tread for Zhai's Hertz constant (``G = 4.57 R^-0.149`` conical,
@@ -115,6 +118,9 @@ class Vehicle(CaseModel):
     ``lateral = true`` runs the 35-DOF lateral car instead (issue 18,
     :mod:`fetrack.run.lateral_system`): preset ``CRH3`` only, on a two-rail track, travelling
     towards +x; the curves of ``[[alignment]]`` act on it (curvature and cant).
+    ``lateral_cars`` (with ``lateral = true``): the number of such cars in a row joined by
+    tight-lock couplers and inter-vehicle dampers (:mod:`fetrack.vehicle.lateral_consist`;
+    seed 002 runs 8); only 1 is coupled to the flexible track so far.
     """
 
     preset: str | None = None
@@ -126,6 +132,7 @@ class Vehicle(CaseModel):
     tread: Tread = Tread.CONICAL
     axle_load: PositiveFloat | None = None
     lateral: bool = False
+    lateral_cars: int = 1
 
     @model_validator(mode="before")
     @classmethod
@@ -146,6 +153,16 @@ class Vehicle(CaseModel):
             raise ValueError(
                 f"preset = '{self.preset}' and consist exclude each other: give one vehicle "
                 f"or a train (add the {self.preset} to the consist)"
+            )
+        if not 1 <= self.lateral_cars <= MAX_LATERAL_CARS:
+            raise ValueError(
+                f"vehicle.lateral_cars = {self.lateral_cars!r}: the number of lateral cars "
+                f"must be in [1, {MAX_LATERAL_CARS}]"
+            )
+        if self.lateral_cars != 1 and not self.lateral:
+            raise ValueError(
+                f"vehicle.lateral_cars = {self.lateral_cars} needs vehicle.lateral = true (a "
+                "train of vertical-model cars is given by vehicle.consist)"
             )
         if self.lateral:
             bad = (

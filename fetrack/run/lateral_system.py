@@ -154,6 +154,12 @@ def build_lateral_track_system(model: Model) -> LateralSystem:
                 "lateral car reports its wheel forces, L/V and ΔV/V in summary.json "
                 "(lateral_car); use track quantities for probes"
             )
+    if vehicle.lateral_cars != 1:
+        raise NotImplementedError(
+            f"vehicle.lateral_cars = {vehicle.lateral_cars}: a consist of lateral cars runs on "
+            "the rigid track only (fetrack.vehicle.lateral_consist.RigidTrackConsist); its "
+            "coupling to the flexible track is not built yet (issue 18), use lateral_cars = 1"
+        )
     grid = time_grid(model)
     p = crh3_lateral_car()[0]
     car = LateralCar.build(p)

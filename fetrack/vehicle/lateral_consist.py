@@ -366,7 +366,6 @@ class RigidTrackConsist:
         return jac
 
 
-
 def _newton(
     residual: Callable[[FloatArray], FloatArray],
     u0: FloatArray,
