@@ -292,26 +292,17 @@ class RigidTrackConsist:
         """1/m."""
         return self.runs[0].curvature
 
-    def _gap_stiffness(self) -> FloatArray:
-        k = self.consist.stiffness.copy()
-        for j, car in enumerate(self.consist.cars):
-            s = self.consist.car_slice(j)
-            k[s, s] -= car.stiffness
-        return k
-
     def forces(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """``(35 N,)`` ``M q̈`` at ``(q, q̇)``, N and N·m."""
         cs = self.consist
         f = np.concatenate(
             [r.forces(q[cs.car_slice(j)], qd[cs.car_slice(j)]) for j, r in enumerate(self.runs)]
         )
-        # the gaps: the cars' own K and C are already in the runs
-        f -= self._gap_stiffness() @ q
-        gap_c = cs.damping.copy()
+        # the gaps: the whole block system less the cars' own blocks (already in the runs)
+        f -= cs.stiffness @ q + cs.damping @ qd
         for j, car in enumerate(cs.cars):
             s = cs.car_slice(j)
-            gap_c[s, s] -= car.damping
-        f -= gap_c @ qd
+            f[s] += car.stiffness @ q[s] + car.damping @ qd[s]
         d0 = cs.coupler_offset(self.curvature) * np.asarray(cs.coupler.stiffness)
         for g in cs.coupler_rows:
             f -= g.T @ d0
