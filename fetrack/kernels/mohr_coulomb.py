@@ -68,10 +68,13 @@ def _det3(A: NDArray[np.float64], n: int) -> float:
 
 @numba.njit(**JIT)
 def _solve_small(
-    A: NDArray[np.float64], rhs: NDArray[np.float64], n: int, x: NDArray[np.float64]
+    A: NDArray[np.float64],
+    rhs: NDArray[np.float64],
+    n: int,
+    x: NDArray[np.float64],
+    M: NDArray[np.float64],
 ) -> None:
-    # Gaussian elimination with partial pivoting on copies (n <= 3)
-    M = np.empty((3, 4))
+    # Gaussian elimination with partial pivoting on copies in the scratch M (3, 4) (n <= 3)
     for i in range(n):
         for j in range(n):
             M[i, j] = A[i, j]
@@ -96,6 +99,18 @@ def _solve_small(
 
 
 @numba.njit(**JIT)
+def scratch() -> tuple[
+    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]
+]:
+    """Work arrays of one thread for :func:`stress_update_ws` (allocated once per cell block,
+    not per Gauss point: a yielding point's small heap allocations cost more than its return).
+
+    Returns ``(vec (10, 6), mat (5, 6, 3), solve (3, 4), idx (3,))``.
+    """
+    return np.empty((10, 6)), np.empty((5, 6, 3)), np.empty((3, 4)), np.empty(3, dtype=np.int64)
+
+
+@numba.njit(**JIT)
 def principal_return(
     sb: NDArray[np.float64], c: NDArray[np.float64], out: NDArray[np.float64]
 ) -> bool:
@@ -104,6 +119,21 @@ def principal_return(
     Writes the returned principal stresses to ``out (3,)`` and returns ``True`` when the point
     yields (``out`` is then meaningful); ``False``: elastic, ``out`` untouched.
     """
+    vec, mat, solve, idx = scratch()
+    return _principal_return_ws(sb, c, out, vec, mat, solve, idx)
+
+
+@numba.njit(**JIT)
+def _principal_return_ws(
+    sb: NDArray[np.float64],
+    c: NDArray[np.float64],
+    out: NDArray[np.float64],
+    vec: NDArray[np.float64],
+    mat: NDArray[np.float64],
+    solve: NDArray[np.float64],
+    idx: NDArray[np.int64],
+) -> bool:
+    # principal_return on the scratch of scratch(): vec rows 0-4 and mat[0:3] are used here
     lam, mu, k, sc, m, t = c[0], c[1], c[2], c[3], c[4], c[5]
     scale = max(abs(sb[0]), abs(sb[1]), abs(sb[2]), 1.0)
     if math.isfinite(sc):
@@ -116,21 +146,20 @@ def principal_return(
     if f0 <= tol and (not finite_t or sb[0] - t <= tol):
         return False
     n_planes = 6 if with_cutoff else 3
-    a_all = np.empty((6, 3))
-    db_all = np.empty((6, 3))
-    f_all = np.empty(6)
-    b = np.empty(3)
+    a_all = mat[0]
+    db_all = mat[1]
+    f_all = vec[0]
+    b = vec[1]
     for i in range(n_planes):
         r = _plane(i, k, m, sc, t, a_all[i], b)
         f_all[i] = a_all[i, 0] * sb[0] + a_all[i, 1] * sb[1] + a_all[i, 2] * sb[2] - r
         trb = b[0] + b[1] + b[2]
         for d in range(3):
             db_all[i, d] = lam * trb + 2.0 * mu * b[d]
-    A = np.empty((3, 3))
-    rhs = np.empty(3)
-    dl = np.empty(3)
-    idx = np.empty(3, dtype=np.int64)
-    sig = np.empty(3)
+    A = mat[2]
+    rhs = vec[2]
+    dl = vec[3]
+    sig = vec[4]
     # candidate sets in the order of fetrack.elements.mohr_coulomb.candidate_sets:
     # all singles, then pairs, then triples, each in lexicographic order
     for size in range(1, 4):
@@ -151,7 +180,7 @@ def principal_return(
             if abs(_det3(A, size)) <= 1e-12 * amax**size:
                 ok = False
             if ok:
-                _solve_small(A, rhs, size, dl)
+                _solve_small(A, rhs, size, dl, solve)
                 for p in range(size):
                     if dl[p] < -tol / mu:
                         ok = False
@@ -231,6 +260,64 @@ def _clearly_elastic(t: NDArray[np.float64], c: NDArray[np.float64]) -> bool:
 
 
 @numba.njit(**JIT)
+def eigh3(T: NDArray[np.float64], w: NDArray[np.float64], V: NDArray[np.float64]) -> None:
+    """Eigen-decomposition of a symmetric 3×3 matrix by cyclic Jacobi rotations.
+
+    ``T`` (its upper-left 3×3, overwritten: diagonalised) holds the matrix; writes the
+    eigenvalues in descending order to ``w (3,)`` and the unit eigenvectors to the columns of
+    ``V`` (upper-left 3×3): ``T_in = V diag(w) Vᵀ``. Jacobi's rotations are accurate to
+    round-off of the matrix norm also at repeated eigenvalues (where the trigonometric closed
+    form loses ~√ε), with no LAPACK call and no allocation; 3-5 sweeps converge quadratically.
+    """
+    for i in range(3):
+        for j in range(3):
+            V[i, j] = 1.0 if i == j else 0.0
+    for _ in range(30):
+        off = T[0, 1] * T[0, 1] + T[0, 2] * T[0, 2] + T[1, 2] * T[1, 2]
+        dia = T[0, 0] * T[0, 0] + T[1, 1] * T[1, 1] + T[2, 2] * T[2, 2]
+        if off <= 1e-36 * dia or off == 0.0:
+            break
+        for pq in range(3):
+            p = 0 if pq < 2 else 1
+            q = 1 if pq == 0 else 2
+            r = 3 - p - q
+            apq = T[p, q]
+            if apq == 0.0:
+                continue
+            theta = (T[q, q] - T[p, p]) / (2.0 * apq)
+            if abs(theta) > 1e150:
+                t = 0.5 / theta
+            else:
+                t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                if theta < 0.0:
+                    t = -t
+            cs = 1.0 / math.sqrt(t * t + 1.0)
+            sn = t * cs
+            T[p, p] -= t * apq
+            T[q, q] += t * apq
+            T[p, q] = T[q, p] = 0.0
+            arp, arq = T[r, p], T[r, q]
+            T[r, p] = T[p, r] = cs * arp - sn * arq
+            T[r, q] = T[q, r] = sn * arp + cs * arq
+            for k in range(3):
+                vkp, vkq = V[k, p], V[k, q]
+                V[k, p] = cs * vkp - sn * vkq
+                V[k, q] = sn * vkp + cs * vkq
+    # descending order: permute the eigenvalues and the columns together
+    i0, i1, i2 = 0, 1, 2
+    if T[i1, i1] > T[i0, i0]:
+        i0, i1 = i1, i0
+    if T[i2, i2] > T[i1, i1]:
+        i1, i2 = i2, i1
+    if T[i1, i1] > T[i0, i0]:
+        i0, i1 = i1, i0
+    w[0], w[1], w[2] = T[i0, i0], T[i1, i1], T[i2, i2]
+    for k in range(3):
+        a, b, c = V[k, i0], V[k, i1], V[k, i2]
+        V[k, 0], V[k, 1], V[k, 2] = a, b, c
+
+
+@numba.njit(**JIT)
 def stress_update(
     s0: NDArray[np.float64],
     de: NDArray[np.float64],
@@ -241,8 +328,26 @@ def stress_update(
     """One point: ``s0 (6,)`` stress, ``de (6,)`` strain increment, constants ``c (6,)``.
 
     Writes the new stress ``s1 (6,)`` and the plastic strain increment ``ep (6,)`` (Voigt,
-    engineering shear); returns ``(Δε̄p, σ:Δεp, yielded)``.
+    engineering shear); returns ``(Δε̄p, σ:Δεp, yielded)``. (Allocates its scratch; loops over
+    many points call :func:`stress_update_ws` with one :func:`scratch` per thread.)
     """
+    vec, mat, solve, idx = scratch()
+    return stress_update_ws(s0, de, c, s1, ep, vec, mat, solve, idx)
+
+
+@numba.njit(**JIT)
+def stress_update_ws(
+    s0: NDArray[np.float64],
+    de: NDArray[np.float64],
+    c: NDArray[np.float64],
+    s1: NDArray[np.float64],
+    ep: NDArray[np.float64],
+    vec: NDArray[np.float64],
+    mat: NDArray[np.float64],
+    solve: NDArray[np.float64],
+    idx: NDArray[np.int64],
+) -> tuple[float, float, bool]:
+    """:func:`stress_update` on the work arrays of :func:`scratch` (no allocation)."""
     lam, mu = c[0], c[1]
     tr = de[0] + de[1] + de[2]
     for i in range(3):
@@ -252,33 +357,33 @@ def stress_update(
         for i in range(6):
             ep[i] = 0.0
         return 0.0, 0.0, False
-    trial = s1.copy()
-    T = np.empty((3, 3))
+    trial = vec[5]
+    for i in range(6):
+        trial[i] = s1[i]
+    T = mat[3]
+    V = mat[4]
     T[0, 0], T[1, 1], T[2, 2] = trial[0], trial[1], trial[2]
     T[1, 2] = T[2, 1] = trial[3]
     T[0, 2] = T[2, 0] = trial[4]
     T[0, 1] = T[1, 0] = trial[5]
-    w, V = np.linalg.eigh(T)
-    sb = np.empty(3)
-    for i in range(3):
-        sb[i] = w[2 - i]
-    ret = np.empty(3)
-    if not principal_return(sb, c, ret):
+    sb = vec[6]
+    eigh3(T, sb, V)
+    ret = vec[7]
+    if not _principal_return_ws(sb, c, ret, vec, mat, solve, idx):
         for i in range(6):
             s1[i] = trial[i]
             ep[i] = 0.0
         return 0.0, 0.0, False
-    # back to x, y, z with the trial's principal directions (column 2 - i is σ_i's)
-    B = np.zeros((3, 3))
+    # back to x, y, z with the trial's principal directions (column q is σ_q's)
     for i in range(3):
-        for j in range(3):
+        for j in range(i, 3):
             v = 0.0
             for q in range(3):
-                v += V[i, 2 - q] * ret[q] * V[j, 2 - q]
-            B[i, j] = v
-    s1[0], s1[1], s1[2] = B[0, 0], B[1, 1], B[2, 2]
-    s1[3], s1[4], s1[5] = B[1, 2], B[0, 2], B[0, 1]
-    ds = np.empty(6)
+                v += V[i, q] * ret[q] * V[j, q]
+            T[i, j] = v
+    s1[0], s1[1], s1[2] = T[0, 0], T[1, 1], T[2, 2]
+    s1[3], s1[4], s1[5] = T[1, 2], T[0, 2], T[0, 1]
+    ds = vec[8]
     for i in range(6):
         ds[i] = trial[i] - s1[i]
     trs = ds[0] + ds[1] + ds[2]
@@ -336,6 +441,7 @@ def _block_forces(
     ep = np.empty(6)
     fe = np.empty((8, 3))
     gbar = np.empty((8, 3))
+    vec, mat, solve, idx = scratch()
     for e in range(start, stop):
         for a in range(8):
             base = 3 * cells[e, a]
@@ -381,7 +487,9 @@ def _block_forces(
                     de[g, d] += shift
         for g in range(8):
             s = stress1[e, g]
-            eqi, wi, _ = stress_update(stress0[e, g], de[g], consts[e], s, ep)
+            eqi, wi, _ = stress_update_ws(
+                stress0[e, g], de[g], consts[e], s, ep, vec, mat, solve, idx
+            )
             deq[e, g] = eqi
             w = wdet[e, g]
             cell_work += wi * w
