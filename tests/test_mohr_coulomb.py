@@ -446,3 +446,57 @@ def test_nonlinear_operator_splits_the_mesh_like_the_linear_one() -> None:
     np.testing.assert_allclose(op.abs_row_sum(), whole.abs_row_sum(), rtol=1e-13)
     with pytest.raises(NotImplementedError, match="per-cell"):
         op.apply_combined(u, v, np.full(len(cells), 2e-4))
+
+
+def _repeated_root_states(n: int, seed: int) -> np.ndarray:
+    """``(n, 6)`` Voigt stresses, Pa, with two (or three) principal values equal or within
+    1e-9 of each other, in random orientations: the hard case of a 3×3 eigen-solver."""
+    rng = np.random.default_rng(seed)
+    w = -rng.uniform(1e3, 2e5, (n, 3))
+    w[:, 1] = w[:, 0] * (1.0 + rng.choice([0.0, 1e-12, 1e-9], n))
+    w[n // 5 :: 5, 2] = w[n // 5 :: 5, 0]  # some triple roots
+    Q, _ = np.linalg.qr(rng.normal(size=(n, 3, 3)))
+    S = np.einsum("nij,nj,nkj->nik", Q, w, Q)
+    return np.stack(
+        [S[:, 0, 0], S[:, 1, 1], S[:, 2, 2], S[:, 1, 2], S[:, 0, 2], S[:, 0, 1]], axis=1
+    )
+
+
+def test_jacobi_eigen_solver_matches_lapack() -> None:
+    # eigh3 (the return's eigen-solver, no LAPACK) against numpy's LAPACK eigh, including
+    # repeated roots where the eigenvectors are not unique: compare values and V diag(w) Vᵀ
+    from fetrack.kernels.mohr_coulomb import eigh3
+
+    rng = np.random.default_rng(7)
+    S = np.concatenate([_repeated_root_states(300, 8), rng.normal(0, 1e5, (300, 6))])
+    T = np.zeros((6, 3))
+    V = np.zeros((6, 3))
+    w = np.empty(6)
+    for s in S:
+        A = np.array([[s[0], s[5], s[4]], [s[5], s[1], s[3]], [s[4], s[3], s[2]]])
+        T[:3] = A
+        eigh3(T, w, V)
+        ref = np.linalg.eigh(A)[0][::-1]
+        scale = np.abs(A).max()
+        np.testing.assert_allclose(w[:3], ref, rtol=0, atol=1e-13 * scale)
+        np.testing.assert_allclose(V[:3].T @ V[:3], np.eye(3), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(V[:3] * w[:3] @ V[:3].T, A, rtol=0, atol=1e-13 * scale)
+
+
+def test_stress_update_kernel_matches_numpy_at_repeated_principal_stresses() -> None:
+    # yielding trial states with repeated principal values (edge and apex returns): the
+    # kernel's Jacobi eigen-solver against the numpy reference's LAPACK eigh, 1e-10 relative
+    n = 1500
+    s0 = _repeated_root_states(n, 9)
+    rng = np.random.default_rng(10)
+    de = np.zeros((n, 6))
+    de[:, :3] = rng.normal(0, 1, (n, 1)) * 1e-3  # isotropic: keeps the repeated roots
+    C = mc_constants(MATERIALS, rng.integers(0, len(MATERIALS), n))
+    ref = stress_update_numpy(s0, de, C)
+    s1, ep = np.empty((n, 6)), np.empty((n, 6))
+    eq, work, plastic = np.empty(n), np.empty(n), np.zeros(n, dtype=bool)
+    stress_update_points(s0, de, C, s1, ep, eq, work, plastic)
+    assert 0.3 < ref.plastic.mean() < 0.95
+    np.testing.assert_array_equal(plastic, ref.plastic)
+    np.testing.assert_allclose(s1, ref.stress, rtol=0, atol=1e-10 * np.abs(ref.stress).max())
+    np.testing.assert_allclose(ep, ref.plastic_strain, rtol=0, atol=1e-10 * np.abs(ep).max())
