@@ -357,6 +357,21 @@ def stress_update_ws(
         for i in range(6):
             ep[i] = 0.0
         return 0.0, 0.0, False
+    return _return_trial(s1, c, ep, vec, mat, solve, idx)
+
+
+@numba.njit(**JIT)
+def _return_trial(
+    s1: NDArray[np.float64],
+    c: NDArray[np.float64],
+    ep: NDArray[np.float64],
+    vec: NDArray[np.float64],
+    mat: NDArray[np.float64],
+    solve: NDArray[np.float64],
+    idx: NDArray[np.int64],
+) -> tuple[float, float, bool]:
+    # the part of stress_update_ws after the elastic screen: trial s1 in, returned s1 out
+    lam, mu = c[0], c[1]
     trial = vec[5]
     for i in range(6):
         trial[i] = s1[i]
@@ -449,6 +464,8 @@ def _block_forces(
                 du[a, d] = u[base + d] - u0[base + d]
                 fe[a, d] = 0.0
         G = grads[geo[e]]
+        ce = consts[e]
+        lam, mu = ce[0], ce[1]
         cell_work = 0.0
         for g in range(8):
             for q in range(6):
@@ -487,9 +504,17 @@ def _block_forces(
                     de[g, d] += shift
         for g in range(8):
             s = stress1[e, g]
-            eqi, wi, _ = stress_update_ws(
-                stress0[e, g], de[g], consts[e], s, ep, vec, mat, solve, idx
-            )
+            # the elastic predictor and screen inline: the common elastic point makes no call
+            s0 = stress0[e, g]
+            dg = de[g]
+            tr = dg[0] + dg[1] + dg[2]
+            for i in range(3):
+                s[i] = s0[i] + lam * tr + 2.0 * mu * dg[i]
+                s[3 + i] = s0[3 + i] + mu * dg[3 + i]
+            if _clearly_elastic(s, ce):
+                eqi, wi = 0.0, 0.0
+            else:
+                eqi, wi, _ = _return_trial(s, ce, ep, vec, mat, solve, idx)
             deq[e, g] = eqi
             w = wdet[e, g]
             cell_work += wi * w
