@@ -172,6 +172,11 @@ def test_check_of_a_track_case_gives_the_runs_steps(capsys: pytest.CaptureFixtur
     assert exact and n_steps == grid.n_steps
 
 
+#: File-backed resident pages at the end of the soil block's run in a warm environment
+#: (129 MB measured 2026-12-18), bytes.
+WARM_FILE_PAGES = 130e6
+
+
 def _peak_rss_of_a_run(case: Path, out: Path) -> float:
     """Peak resident memory (bytes) of ``fetrack run`` in a fresh process.
 
@@ -181,16 +186,23 @@ def _peak_rss_of_a_run(case: Path, out: Path) -> float:
         "import sys\n"
         "from fetrack import cli\n"
         f"rc = cli.main(['run', {str(case)!r}, '--out', {str(out)!r}, '--quiet'])\n"
-        "status = open('/proc/self/status').read().split('VmHWM:')[1].split()\n"
-        "print(status[0], status[1])\n"
+        "status = open('/proc/self/status').read()\n"
+        "peak = status.split('VmHWM:')[1].split()\n"
+        "files = status.split('RssFile:')[1].split()\n"
+        "print(peak[0], peak[1], files[0], files[1])\n"
         "sys.exit(rc)\n"
     )
     proc = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
     )
-    value, unit = proc.stdout.split()[-2:]
-    assert unit == "kB"
-    return 1024.0 * float(value)
+    peak, unit, files, files_unit = proc.stdout.split()[-4:]
+    assert unit == files_unit == "kB"
+    # VmHWM counts the shared libraries' file-backed pages, and how many of them a process maps
+    # depends on the page cache, not on the run: the same soil-block run in two environments
+    # with identical packages measured RssFile 129 and 213 MB at its end, RssAnon 102 MB in
+    # both (2026-12-18). File pages beyond a warm environment's count are not the run's.
+    extra_file_pages = max(0.0, 1024.0 * float(files) - WARM_FILE_PAGES)
+    return 1024.0 * float(peak) - extra_file_pages
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="reads /proc/self/status")
@@ -208,10 +220,9 @@ def test_memory_estimate_is_the_runs_peak_resident_memory(tmp_path: Path, text: 
     estimate = sum(i.value for i in estimate_memory(build_model(Case.from_toml(case))))
     measured = _peak_rss_of_a_run(case, tmp_path / "run")
     assert json.loads((tmp_path / "run" / "summary.json").read_text())["status"] == "completed"
-    # VmHWM counts the shared libraries' file-backed pages, and how many of them a process maps
-    # depends on the page cache: two identical fresh virtual environments, same code, measured
-    # `import numba` at 54 MB and 115 MB, the soil block's run at 218 MB and 295 MB
-    # (2026-12-17). Hence 25 % or 100 MB, whichever is larger.
+    # the file pages left over (see _peak_rss_of_a_run) still vary: two identical fresh virtual
+    # environments measured `import numba` at 54 MB and 115 MB (2026-12-17). Hence 25 % or
+    # 100 MB, whichever is larger.
     assert abs(estimate - measured) <= max(0.25 * measured, 100e6)
 
 
