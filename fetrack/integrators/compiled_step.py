@@ -55,6 +55,13 @@ WHEEL_CHUNK = 256
 #: Most times one step may go back to Python for columns or a new base before it is a failure.
 _MAX_RESUMES = 64
 
+#: The column caches a checkpoint saves and restores (per rail DOF and per contact row).
+_CACHE_ARRAYS = tuple(
+    f"{kind}_{part}"
+    for kind in ("dof", "row")
+    for part in ("slot", "owner", "columns", "projections", "stamp")
+)
+
 
 def bandwidth_permutation(matrix: sp.spmatrix | sp.sparray) -> tuple[IntArray, int]:
     """Reverse Cuthill–McKee permutation of a symmetric ``matrix`` and its bandwidth after it.
@@ -312,21 +319,7 @@ class CompiledTrackStep:
             "rebases": self.rebases,
             "column_solves": self.column_solves,
             "stamp": self.stamp,
-            **{
-                name: getattr(self, name).copy()
-                for name in (
-                    "dof_slot",
-                    "dof_owner",
-                    "dof_columns",
-                    "dof_projections",
-                    "dof_stamp",
-                    "row_slot",
-                    "row_owner",
-                    "row_columns",
-                    "row_projections",
-                    "row_stamp",
-                )
-            },
+            **{name: getattr(self, name).copy() for name in _CACHE_ARRAYS},
         }
 
     def restore_checkpoint_state(self, state: dict[str, Any]) -> None:
@@ -336,18 +329,7 @@ class CompiledTrackStep:
         self._factor = self._eff_factor
         if base.any():
             self._rebase(base)
-        for name in (
-            "dof_slot",
-            "dof_owner",
-            "dof_columns",
-            "dof_projections",
-            "dof_stamp",
-            "row_slot",
-            "row_owner",
-            "row_columns",
-            "row_projections",
-            "row_stamp",
-        ):
+        for name in _CACHE_ARRAYS:
             setattr(self, name, np.array(state[name]))
         self.rebases = int(state["rebases"])
         self.column_solves = int(state["column_solves"])
