@@ -34,7 +34,6 @@ Solved by a sparse LU factorisation (``scipy.sparse.linalg.factorized``).
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 from enum import Enum
@@ -46,7 +45,14 @@ from scipy.optimize import brentq
 from scipy.sparse.linalg import factorized, spsolve
 
 from fetrack.analytical._checks import positive
-from fetrack.elements.hex8 import HEX_CORNERS, unique_element_matrices
+from fetrack.analytical._solid_blocks import (
+    BlockBuilder,
+    assemble_hexahedra,
+    grid_lines,
+    split_lines,
+    spring_matrix,
+    tributary,
+)
 from fetrack.materials import GRAVITY
 
 FloatArray = NDArray[np.float64]
@@ -274,104 +280,6 @@ class SolidBridgeResult:
     section: ISection
 
 
-def _lines(points: list[float], step: float) -> FloatArray:
-    """Sorted unique ``points`` with each interval split into equal parts at most ``step``."""
-    p = np.unique(np.round(np.asarray(points, dtype=np.float64), 12))
-    out = [p[:1]]
-    for a, b in itertools.pairwise(p):
-        n = max(1, math.ceil((b - a) / step - 1e-9))
-        out.append(np.linspace(a, b, n + 1)[1:])
-    return np.concatenate(out)
-
-
-def _split(points: list[float], cells: list[int]) -> FloatArray:
-    """The sorted ``points`` with interval ``k`` split into ``cells[k]`` equal cells."""
-    out = [np.array(points[:1], dtype=np.float64)]
-    for a, b, n in zip(points[:-1], points[1:], cells, strict=True):
-        out.append(np.linspace(a, b, n + 1)[1:])
-    return np.concatenate(out)
-
-
-def _trapezoid(x: FloatArray) -> FloatArray:
-    """Tributary length of each of the sorted points ``x``."""
-    h = np.diff(x)
-    return np.concatenate([[0.0], h]) / 2 + np.concatenate([h, [0.0]]) / 2
-
-
-class _Builder:
-    """Nodes and hexahedra of structured blocks; node-major DOFs (three per node)."""
-
-    def __init__(self) -> None:
-        self.xyz: list[FloatArray] = []
-        self.count = 0
-        self.cells: list[IntArray] = []
-        self.material: list[int] = []
-
-    def block(
-        self,
-        xs: FloatArray,
-        ys: FloatArray,
-        zs: FloatArray,
-        inside: NDArray[np.bool_],
-        material: IntArray,
-        given: IntArray | None = None,
-    ) -> IntArray:
-        """``(nx, ny, nz)`` node ids of the block's grid (``-1``: no cell uses it); its cells
-        (those whose ``inside[j, k]`` (y cell, z cell) is true, of ``material[j, k]``) are
-        appended; ``given`` nodes (``>= 0``) are reused instead of new ones."""
-        nx, ny, nz = xs.size, ys.size, zs.size
-        used = np.zeros((ny, nz), dtype=bool)
-        for dj, dk in ((0, 0), (1, 0), (0, 1), (1, 1)):
-            used[dj : ny - 1 + dj, dk : nz - 1 + dk] |= inside
-        ids = np.full((nx, ny, nz), -1, dtype=np.int64) if given is None else given.copy()
-        new = (ids < 0) & used[None, :, :]
-        n_new = int(new.sum())
-        ids[new] = self.count + np.arange(n_new)
-        gx, gy, gz = np.meshgrid(xs, ys, zs, indexing="ij")
-        self.xyz.append(np.column_stack([gx[new], gy[new], gz[new]]))
-        self.count += n_new
-        ii, jj, kk = np.nonzero(np.broadcast_to(inside, (nx - 1, *inside.shape)))
-        cells = np.column_stack([ids[ii + c[0], jj + c[1], kk + c[2]] for c in HEX_CORNERS]).astype(
-            np.int64
-        )
-        self.cells.append(cells)
-        self.material.extend(material[jj, kk].tolist())
-        return ids
-
-    def coords(self) -> FloatArray:
-        return np.concatenate(self.xyz) if self.xyz else np.zeros((0, 3))
-
-
-def _assemble(
-    coords: FloatArray, cells: IntArray, solids: list[Solid], material: IntArray, n: int
-) -> tuple[sp.csr_matrix, FloatArray]:
-    """Stiffness ``(n, n)`` and nodal vertical weight ``(n,)`` (N, downward negative) of the
-    hexahedra, ``n`` the system size."""
-    x = coords[cells]
-    young = np.array([solids[m].young for m in material])
-    poisson = np.array([solids[m].poisson for m in material])
-    density = np.array([solids[m].density for m in material])
-    unique = unique_element_matrices(x, young, poisson, density)
-    dofs = (3 * cells[:, :, None] + np.arange(3)[None, None, :]).reshape(-1, 24)
-    rows = np.repeat(dofs, 24, axis=1).ravel()
-    cols = np.tile(dofs, (1, 24)).ravel()
-    k = sp.coo_matrix((unique.stiffness[unique.index].ravel(), (rows, cols)), shape=(n, n)).tocsr()
-    f = np.zeros(n)
-    np.add.at(f, 3 * cells.ravel() + 2, -GRAVITY * unique.lumped_mass[unique.index].ravel())
-    return k, f
-
-
-def _springs(n: int, a: IntArray, b: IntArray, k: FloatArray) -> sp.csr_matrix:
-    """Stiffness ``(n, n)`` of springs ``k`` between DOFs ``a`` and ``b`` (``b < 0``: ground)."""
-    grounded = b < 0
-    bb = np.where(grounded, 0, b)
-    rows = np.concatenate([a, a, bb, bb])
-    cols = np.concatenate([a, bb, a, bb])
-    live = np.concatenate([np.ones_like(k), ~grounded, ~grounded, ~grounded]).astype(bool)
-    vals = np.concatenate([k, -k, -k, k])
-    return sp.coo_matrix((vals[live], (rows[live], cols[live])), shape=(n, n)).tocsr()
-
-
 @dataclass(frozen=True)
 class _Girder:
     """One girder's nodes: its x grid, ``top`` ``(nx, ny)`` top-face nodes, ``base``
@@ -407,25 +315,27 @@ def _mesh(b: SolidBridge, mesh: SolidMesh) -> _Mesh:
             f"({b.base_width} m) must be ever wider"
         )
     r = mesh.refine
-    ys = _split([0.0, 0.5 * sec.web, 0.5 * b.slab_width, 0.5 * b.base_width], [r, r, r])
+    ys = split_lines([0.0, 0.5 * sec.web, 0.5 * b.slab_width, 0.5 * b.base_width], [r, r, r])
     ny_slab = 2 * r + 1
-    z_girder = _split([-sec.depth, -sec.depth + sec.flange, -sec.flange, 0.0], [r, mesh.web, r])
+    z_girder = split_lines(
+        [-sec.depth, -sec.depth + sec.flange, -sec.flange, 0.0], [r, mesh.web, r]
+    )
     yc = 0.5 * (ys[:-1] + ys[1:])
     zc = 0.5 * (z_girder[:-1] + z_girder[1:])
     flange = (zc < -sec.depth + sec.flange) | (zc > -sec.flange)
     girder_inside = flange[None, :] | (yc[:, None] < 0.5 * sec.web)
-    z_base = _split([0.0, b.base_thickness], [r])
+    z_base = split_lines([0.0, b.base_thickness], [r])
     top = b.base_thickness + b.mortar_thickness
-    z_slab = _split([b.base_thickness, top, top + b.slab_thickness], [r, r])
+    z_slab = split_lines([b.base_thickness, top, top + b.slab_thickness], [r, r])
     # the slab block's lowest r cells are the mortar (material 2), the rest the slab (3)
     layers = np.broadcast_to(np.where(np.arange(2 * r) < r, 2, 3), (ny_slab - 1, 2 * r))
-    build = _Builder()
+    build = BlockBuilder()
     inset = 0.5 * (b.girder_length - b.bearing_span)
     girders: list[_Girder] = []
     for i in range(b.n_girders):
         x0, x1 = b.girder_x(i)
         pieces = b.slabs(i)
-        xs = _lines([x0, x1, x0 + inset, x1 - inset, *[e for p in pieces for e in p]], mesh.dx)
+        xs = grid_lines([x0, x1, x0 + inset, x1 - inset, *[e for p in pieces for e in p]], mesh.dx)
         g = build.block(xs, ys, z_girder, girder_inside, np.zeros(girder_inside.shape, np.int64))
         full = np.ones((ys.size - 1, r), dtype=bool)
         base = build.block(xs, ys, z_base, full, np.ones(full.shape, np.int64))
@@ -465,14 +375,14 @@ class _Bearings:
 
 def _bearings(b: SolidBridge, m: _Mesh, n: int) -> _Bearings:
     """Line bearings across each girder's bottom face, the settled support's lowered."""
-    kv = b.bearing * _trapezoid(m.ys) / b.base_width  # the half face: half the stiffness
+    kv = b.bearing * tributary(m.ys) / b.base_width  # the half face: half the stiffness
     dof = np.concatenate([3 * g.bearings[end] + 2 for g in m.girders for end in range(2)])
     support = np.concatenate(
         [np.full(m.ys.size, i + end) for i in range(b.n_girders) for end in range(2)]
     )
     k = np.tile(kv, 2 * b.n_girders)
     fixed = np.concatenate([3 * g.bearings[0] for g in m.girders])  # x at the fixed bearing
-    matrix = _springs(n, dof, np.full(dof.size, -1), k) + _springs(
+    matrix = spring_matrix(n, dof, np.full(dof.size, -1), k) + spring_matrix(
         n, fixed, np.full(fixed.size, -1), np.tile(kv, b.n_girders)
     )
     drop = np.where(support == b.settled_support, b.settlement, 0.0)
@@ -489,7 +399,7 @@ def _contact(
     ca, cb, ck, upper, lower, k_z = [], [], [], [], [], []
     horizontal = b.contact if b.contact_horizontal is None else b.contact_horizontal
     for g in m.girders:
-        area = np.outer(_trapezoid(g.xs), _trapezoid(m.ys)).ravel() / b.base_width
+        area = np.outer(tributary(g.xs), tributary(m.ys)).ravel() / b.base_width
         for c, stiffness in enumerate((horizontal, horizontal, b.contact)):
             ca.append(3 * g.base.ravel() + c)
             cb.append(3 * g.top.ravel() + c)
@@ -497,7 +407,7 @@ def _contact(
         upper.append(3 * g.base.ravel() + 2)
         lower.append(3 * g.top.ravel() + 2)
         k_z.append(b.contact * area)
-    matrix = _springs(n, np.concatenate(ca), np.concatenate(cb), np.concatenate(ck))
+    matrix = spring_matrix(n, np.concatenate(ca), np.concatenate(cb), np.concatenate(ck))
     return matrix, np.concatenate(upper), np.concatenate(lower), np.concatenate(k_z)
 
 
@@ -563,7 +473,7 @@ def _girder_sag(
     )
     f = f_girder.copy()
     for g in m.girders:
-        area = np.outer(_trapezoid(g.xs), _trapezoid(m.ys)).ravel()
+        area = np.outer(tributary(g.xs), tributary(m.ys)).ravel()
         np.add.at(f, 3 * g.top.ravel() + 2, -pressure * area)
     girder = m.cells[m.material == 0].ravel()
     live = np.unique(3 * girder[:, None] + np.arange(3)).astype(np.int64)
@@ -602,7 +512,7 @@ def solve_solid_bridge(bridge: SolidBridge, mesh: SolidMesh = SolidMesh()) -> So
     rail_x = np.unique(np.concatenate([[0.0, b.length], b.seats()]))
     n = n_solid + 2 * rail_x.size
     solids = [b.girder, b.base, b.mortar, b.slab]
-    k_solid, f_solid = _assemble(m.coords, m.cells, solids, m.material, n)
+    k_solid, f_solid = assemble_hexahedra(m.coords, m.cells, solids, m.material, n)
     bearings = _bearings(b, m, n)
     k_contact, upper, lower, k_z = _contact(b, m, n)
     k_rail, f_rail, pads = _rail(b, m, n_solid, rail_x)
@@ -629,7 +539,9 @@ def solve_solid_bridge(bridge: SolidBridge, mesh: SolidMesh = SolidMesh()) -> So
     camber = np.zeros(upper.size)
     if b.camber is Camber.GIRDER:
         girder = m.material == 0
-        k_girder, f_girder = _assemble(m.coords, m.cells[girder], solids, m.material[girder], n)
+        k_girder, f_girder = assemble_hexahedra(
+            m.coords, m.cells[girder], solids, m.material[girder], n
+        )
         camber = -_girder_sag(b, m, k_girder + bearings.matrix, f_girder)[lower]
     elif b.camber is Camber.IN_PLACE:
         for _ in range(CAMBER_ITERATIONS):
