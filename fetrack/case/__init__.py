@@ -262,12 +262,7 @@ class Case(CaseModel):
                     "use 'absorbing', 'fixed', 'roller' or 'free'"
                 )
         elif segs and sub is not None:
-            for i, seg in enumerate(self.resolved_segments()):
-                if seg.layers is None:
-                    raise ValueError(
-                        f"segments[{i}].layers is required when the track stands on a "
-                        "[substructure] (later segments of the same type inherit it)"
-                    )
+            _check_soil_extent(self.resolved_segments())
         if not segs:
             if sub is None:
                 raise ValueError("a case needs [[segments]] (the track) or [substructure]")
@@ -478,7 +473,9 @@ class Case(CaseModel):
                 update["railpads"] = self.railpads
             elif seg.railpads is not None:
                 update["railpads"] = seg.railpads.completed(self.railpads)
-            prev = last.get(seg.type)
+            # a bridge stands on its piers, not on the substructure: it neither inherits
+            # the soil layers nor passes them on past it
+            prev = None if seg.bridge is not None else last.get(seg.type)
             if prev is not None:
                 keys = ["slab", "layers"]
                 # the foundation model is inherited whole: its own ballast blocks or its own
@@ -492,7 +489,8 @@ class Case(CaseModel):
                         update[key] = getattr(prev, key)
             seg = seg.model_copy(update=update) if update else seg
             out.append(seg)
-            last[seg.type] = seg
+            if seg.bridge is None:
+                last[seg.type] = seg
         return tuple(out)
 
     def material(self, name: str) -> Material:
@@ -588,3 +586,28 @@ def _check_unique(array: str, names: list[str]) -> None:
                 f"in [[{array}]] must be unique"
             )
         first[name] = i
+
+
+def _check_soil_extent(segments: tuple[Segment, ...]) -> None:
+    """Under a track on generated layers the substructure follows the segments that are not
+    bridges (a bridge stands on its bearings and piers, with no soil under it): each of those
+    needs ``layers``, a bridge must not have them, and one at least must be off a bridge."""
+    for i, seg in enumerate(segments):
+        if seg.bridge is not None and seg.layers is not None:
+            raise ValueError(
+                f"segments[{i}].layers: segment '{seg.name}' is a bridge, whose girders stand "
+                "on their bearings and piers with no soil under them; the [substructure] "
+                "follows the segments that are not bridges (remove its layers)"
+            )
+        if seg.bridge is None and seg.layers is None:
+            raise ValueError(
+                f"segments[{i}].layers is required when the track stands on a "
+                "[substructure] (later segments of the same type inherit it; only a bridge "
+                "segment stands without it)"
+            )
+    if all(seg.bridge is not None for seg in segments):
+        raise ValueError(
+            "substructure: every segment is a bridge, so no track stands on it; the "
+            "[substructure] follows the segments that are not bridges (remove it, or add an "
+            "approach segment with layers)"
+        )

@@ -21,8 +21,10 @@ The support component of ``layered`` segments with a ``[segments.bridge]`` table
   :class:`~fetrack.mesh.parts.NodalLoadGroup`, added to the self-weight so that the static
   state and the dynamic run carry the same settled supports.
 
-None of it is a *bed*: on a 3D substructure the piers would need foundations in the soil,
-which are not modelled (``NotImplementedError``).
+None of it is a *bed*: on a case with a 3D ``[substructure]`` the soil lies under the other
+segments only (the approaches, :func:`fetrack.model.track_on_soil.soil_segments`) and the
+girders stand on their bearings and piers as without it, the abutment (support 0 or n) being the
+segment boundary; piers founded in the soil are not modelled.
 """
 
 from __future__ import annotations
@@ -122,17 +124,18 @@ class StackOnBridge:
             A settlement without ``analysis.gravity`` (the settled state is part of the
             self-weight state), or a stack without the base–deck spring layer.
         NotImplementedError
-            The case stands on a ``[substructure]``.
+            The case's ``[substructure]`` is a user mesh (``substructure.mesh``).
         """
         seg, case = layout.segment, layout.case
         bridge = seg.bridge
         if bridge is None or seg.stack is None:  # Segment._layered
             raise CaseError(f"segment '{seg.name}' has no [segments.bridge] and stack")
-        if case.substructure is not None:
+        if case.substructure is not None and case.substructure.mesh is not None:
             raise NotImplementedError(
-                f"segment '{seg.name}': a bridge on the [substructure] (piers founded in the 3D "
-                "soil) is not implemented; model the approaches on the substructure and the "
-                "bridge's piers as springs in a case without it"
+                f"segment '{seg.name}': a bridge with a user mesh (substructure.mesh = "
+                f"'{case.substructure.mesh}') is not implemented (the mesh is the whole "
+                "substructure, under the bridge too); use generated layers, which follow the "
+                "segments that are not bridges"
             )
         if any(s.value != 0.0 for s in bridge.settlements) and not case.analysis.gravity:
             raise CaseError(

@@ -1,7 +1,8 @@
 """The model of a track standing on the 3D substructure, from its case.
 
 The substructure follows the segments' layer stacks (``segments[i].layers``) over the track's
-length and ``substructure.width``; each sleeper/slab node is joined to the solid node under it
+length and ``substructure.width``, except under bridges (:func:`soil_segments`: the girders stand
+on their bearings and piers; the end face at an abutment is fixed, :func:`abutment_faces`); each sleeper/slab node is joined to the solid node under it
 by the interface of ``substructure.interface`` (:func:`fetrack.model.coupled.build_track_on_soil`).
 With ``substructure.mesh`` the substructure is that mesh and the supports are tied to its top
 faces (:func:`fetrack.model.track_on_mesh.build_track_on_mesh`).
@@ -14,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from fetrack.case import AnalysisType, BoundaryType, Case, Integration, PointLoad
+from fetrack.case import AnalysisType, BoundaryType, Case, Integration, PointLoad, Segment
 from fetrack.case.substructure import BOUNDARY_FACES, TieKind
 from fetrack.errors import CaseError
 from fetrack.mesh.soil import Layer, MeshSizing, SoilSegment
@@ -132,7 +133,7 @@ def _build_coupled(case: Case, mesh: TrackMesh) -> CoupledModel:
                 for la in seg.layers or ()
             ),
         )
-        for seg in case.resolved_segments()
+        for seg in soil_segments(case)
     ]
     names = {la.material for s in segments for la in s.layers}
     materials = {name: case.material(name) for name in names}
@@ -158,6 +159,7 @@ def _build_coupled(case: Case, mesh: TrackMesh) -> CoupledModel:
         for face in faces
         if getattr(sub.boundaries, key) is not BoundaryType.FREE
     }
+    boundaries |= dict.fromkeys(abutment_faces(case), BoundaryType.FIXED.value)
     itf = sub.interface
     unilateral = _support_flags(case, mesh)
     return build_track_on_soil(
@@ -177,6 +179,48 @@ def _build_coupled(case: Case, mesh: TrackMesh) -> CoupledModel:
         load_x=load_path(case) if BoundaryType.VISCOELASTIC in boundaries.values() else None,
         boundary_coefficients=sub.boundary_coefficients,
     )
+
+
+def soil_segments(case: Case) -> list[Segment]:
+    """The resolved segments the substructure lies under: those that are not bridges (a
+    bridge's girders stand on their bearings and piers, with no soil under them).
+
+    Raises
+    ------
+    NotImplementedError
+        A bridge between two stretches of soil: the substructure is one block, so the soil
+        segments must follow one another (a bridge at either end or both ends only).
+    """
+    segments = case.resolved_segments()
+    on_soil = [i for i, seg in enumerate(segments) if seg.bridge is None]
+    gaps = [i for i in range(on_soil[0], on_soil[-1]) if segments[i].bridge is not None]
+    if gaps:
+        raise NotImplementedError(
+            f"segments[{gaps[0]}] ('{segments[gaps[0]].name}'): a bridge between two "
+            "stretches of the [substructure] (two soil blocks, one either side) is not "
+            "implemented; the substructure is one block under the segments that are not "
+            "bridges, so bridges may only be at the ends of the track"
+        )
+    return [segments[i] for i in on_soil]
+
+
+def abutment_faces(case: Case) -> list[str]:
+    """The end faces of the substructure (``"x_min"``, ``"x_max"``) at a bridge abutment:
+    where a bridge segment continues the track beyond the soil.
+
+    Those faces are fixed whatever ``substructure.boundaries.ends`` says: the fill there is
+    retained by the abutment, a concrete body some hundred times stiffer than the fill
+    (30 GPa against 0.1–0.3 GPa), taken rigid; the soil does not continue beyond it, so an
+    absorbing face (standing for soil continuing to infinity) would be the wrong model, and
+    the bridge's first bearing stands on the same abutment (support 0, rigid or a spring).
+    """
+    segments = case.resolved_segments()
+    faces = []
+    if segments[0].bridge is not None:
+        faces.append("x_min")
+    if segments[-1].bridge is not None:
+        faces.append("x_max")
+    return faces
 
 
 def _refuse_static_plasticity(case: Case, materials: dict[str, Any]) -> None:
