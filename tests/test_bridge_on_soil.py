@@ -36,6 +36,7 @@ from fetrack.elements.dofs import Dof
 from fetrack.errors import CaseError
 from fetrack.materials import GRAVITY, MATERIALS
 from fetrack.model import build_model
+from fetrack.model.loads import LoadSet
 from fetrack.run.analysis import simulate
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "seed003" / "bridge_on_embankment.toml"
@@ -72,22 +73,33 @@ def _static_uz(segments: tuple[str, ...], x: float) -> float:
     return float(simulate(build_model(case)).probe("u")[0])
 
 
-@pytest.mark.parametrize(
-    ("x", "alone", "label"),
-    [(SOIL_X, ("embankment",), "soil side"), (BRIDGE_X, ("bridge",), "bridge side")],
-)
-def test_far_from_the_abutment_each_side_is_its_own_track(
-    x: float, alone: tuple[str, ...], label: str, verification
-):
+def _side_error(x: float, alone: tuple[str, ...]) -> float:
+    """``|u_combined / u_alone − 1|`` of the rail deflection under a point load at ``x``."""
     combined = _static_uz(("embankment", "bridge"), x)
     reference = _static_uz(alone, x)
-    error = abs(combined / reference - 1)
     assert reference < -5e-4  # a real deflection (measured -1.38 mm soil, -0.91 mm bridge)
+    return abs(combined / reference - 1)
+
+
+def test_far_from_the_abutment_the_embankment_is_the_track_on_soil_alone(verification):
+    error = _side_error(SOIL_X, ("embankment",))
     assert error < 5e-3
     verification.record(
-        component=f"bridge with a 3D-soil approach, static ({label})",
-        reference=f"the {label}'s track alone (a separate run without the other)",
-        quantity=f"rail deflection under 100 kN, {abs(x - ABUTMENT):g} m from the abutment",
+        component="bridge with a 3D-soil approach, static (soil side)",
+        reference="the same track on the substructure alone (a separate run without the bridge)",
+        quantity="rail deflection under 100 kN, 7.9 m from the abutment",
+        measured_error=error,
+        tolerance=5e-3,
+    )
+
+
+def test_far_from_the_abutment_the_bridge_is_the_bridge_alone(verification):
+    error = _side_error(BRIDGE_X, ("bridge",))
+    assert error < 5e-3
+    verification.record(
+        component="bridge with a 3D-soil approach, static (bridge side)",
+        reference="the bridge alone (a separate run without the substructure)",
+        quantity="rail deflection under 100 kN, 18.4 m from the abutment",
         measured_error=error,
         tolerance=5e-3,
     )
@@ -101,9 +113,8 @@ def _hand_weight(d: dict[str, Any]) -> float:
     rail = sec["A"] * sec["rho"] * length
     slab, base = emb["stack"]["layers"]
     # three slabs with two joints on the embankment and on each girder
-    pieces = [emb["x1"] - emb["x0"], bridge["bridge"]["girder"]["length"]] + [
-        bridge["bridge"]["girder"]["length"]
-    ]
+    girder = bridge["bridge"]["girder"]["length"]
+    pieces = [emb["x1"] - emb["x0"], girder, girder]
     slabs = sum(p - 2 * slab["joint"] for p in pieces) * slab["width"] * slab["thickness"] * 2500.0
     bases = sum(pieces) * base["width"] * base["thickness"] * 2500.0
     g = bridge["bridge"]["girder"]
@@ -125,8 +136,6 @@ def test_reactions_sum_to_the_weight_and_the_loads(verification):
     model = build_model(case)
     cm = model.coupled
     assert cm is not None
-    from fetrack.model.loads import LoadSet
-
     f_t = LoadSet(model).static_vector() + cm.track.gravity
     ut, us, _ = cm.static_solution(f_t, cm.soil_gravity)
     itf = cm.interface
@@ -137,7 +146,9 @@ def test_reactions_sum_to_the_weight_and_the_loads(verification):
     soil_up = float(np.sum(residual[held[held % 3 == 2]]))
     bearings = model.mesh.spring_group("bearings:bridge")
     assert np.all(bearings.node_b == -1)  # rigid supports: the bearings stand on the ground
-    bearing_up = -float(np.sum(bearings.stiffness[:, 2] * ut[model.node_dof(bearings.node_a, Dof.UZ)]))
+    bearing_up = -float(
+        np.sum(bearings.stiffness[:, 2] * ut[model.node_dof(bearings.node_a, Dof.UZ)])
+    )
     expected = _hand_weight(_base()) - 1.5 * FORCE
     error = abs((soil_up + bearing_up) / expected - 1)
     assert bearing_up > 0.3 * expected  # both paths carry a real share
@@ -213,13 +224,41 @@ def test_bad_soil_extent_exits_2(tmp_path: Path, capsys):
     assert "segments[1].layers" in capsys.readouterr().err
 
 
-def test_a_bridge_between_two_soil_stretches_is_not_implemented():
+def test_a_bridge_between_two_embankments(verification):
+    """Embankment, three girders, embankment: the soil is one mesh with a void under the
+    bridge, its faces at both abutments fixed. Far (8 m and 18 m) from the abutments each
+    part is its own track alone."""
     d = _base()
-    far = copy.deepcopy(d["segments"][0])
-    far.update(name="far", x0=36.2, x1=42.2)
-    d["segments"].append(far)
-    with pytest.raises(NotImplementedError, match=r"segments\[1\] \('bridge'\)"):
-        build_model(Case.from_dict(d))
+    d["analysis"]["gravity"] = False
+    emb, bridge = d["segments"]
+    bridge["x1"] = 12.0 + 3 * 12.1
+    far = copy.deepcopy(emb)
+    far.update(name="far", x0=bridge["x1"], x1=bridge["x1"] + 12.0, first_seat=0.3125)
+    parts = {"embankment": emb, "bridge": bridge, "far": far}
+    far_x = far["x0"] + 7.8125  # a seat 7.8 m past the second abutment
+
+    def uz(names: tuple[str, ...], x: float) -> float:
+        case = copy.deepcopy(d)
+        case["segments"] = [parts[n] for n in names]
+        if names == ("bridge",):
+            case.pop("substructure")
+        case["loads"] = [{"type": "point", "x": x, "force": FORCE}]
+        case["probes"] = [{"name": "u", "quantity": "rail.uz", "x": x}]
+        return float(simulate(build_model(Case.from_dict(case))).probe("u")[0])
+
+    worst = 0.0
+    for x, alone in ((SOIL_X, "embankment"), (BRIDGE_X, "bridge"), (far_x, "far")):
+        reference = uz((alone,), x)
+        assert reference < -5e-4
+        worst = max(worst, abs(uz(("embankment", "bridge", "far"), x) / reference - 1))
+    assert worst < 5e-3
+    verification.record(
+        component="bridge between two 3D-soil approaches, static",
+        reference="each embankment on the substructure alone and the bridge alone (separate runs)",
+        quantity="largest rail deflection error under 100 kN, 7.8 m to 18 m from an abutment",
+        measured_error=worst,
+        tolerance=5e-3,
+    )
 
 
 def test_the_bridge_may_come_first():

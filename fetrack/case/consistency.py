@@ -129,11 +129,14 @@ def _check_soil_depths(case: Case) -> None:
                 "track z is measured from the top surface at (x, y), 0 there and negative "
                 "below"
             )
-        depths = [
-            sum(layer.thickness for layer in seg.layers or ())
-            for seg in segments
-            if seg.x0 - _TOL <= probe.x <= seg.x1 + _TOL
-        ]
+        over = [seg for seg in segments if seg.x0 - _TOL <= probe.x <= seg.x1 + _TOL]
+        if over and all(seg.layers is None for seg in over):
+            raise ValueError(
+                f"probes[{i}].x = {probe.x} lies over segment '{over[0].name}', which has no "
+                "substructure under it (a bridge: the [substructure] follows the segments "
+                "that are not bridges)"
+            )
+        depths = [sum(layer.thickness for layer in seg.layers or ()) for seg in over]
         depth = max(depths, default=math.inf)
         if probe.z < -depth - _TOL:
             raise ValueError(

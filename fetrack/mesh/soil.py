@@ -25,6 +25,10 @@ Named sets (node sets hold node indices; face sets outward counter-clockwise qua
     The free top surface (faces with normal +z), all of it and per segment.
 ``steps``
     Vertical free faces where neighbouring segments' tops differ.
+``abutments``
+    The vertical faces that end the soil at a *void*: a segment between two others without
+    layers (``layers = ()``: the spans of a bridge, with no soil under them), whose columns
+    have no cells.
 ``interface:<segment>:<upper>/<lower>``
     A layer interface of a segment (faces of the cells *below* it, normal +z; their nodes).
 ``<split>_upper``, ``<split>_lower``
@@ -64,7 +68,8 @@ class Layer:
 
 @dataclass(frozen=True)
 class SoilSegment:
-    """A stretch ``x0 ≤ x ≤ x1`` (m) of the model with its layers listed from the top down."""
+    """A stretch ``x0 ≤ x ≤ x1`` (m) of the model with its layers listed from the top down
+    (none: a void between two other segments, e.g. a bridge's spans)."""
 
     name: str
     x0: float
@@ -348,8 +353,11 @@ def _check_segments(segments: Sequence[SoilSegment]) -> tuple[SoilSegment, ...]:
                 f"{where}.x0 = {s.x0}: must equal the previous segment's "
                 f"x1 = {segs[i - 1].x1} (segments are contiguous, in x order)"
             )
-        if not s.layers:
-            raise CaseError(f"{where}.layers: at least one layer is needed")
+        if not s.layers and (i == 0 or i == len(segs) - 1):
+            raise CaseError(
+                f"{where}.layers: at least one layer is needed (only a segment between two "
+                "others may be a void, e.g. a bridge's spans)"
+            )
         for k, layer in enumerate(s.layers):
             if not (np.isfinite(layer.thickness) and layer.thickness > 0):
                 raise CaseError(f"{where}.layers[{k}].thickness = {layer.thickness}: must be > 0")
@@ -502,6 +510,12 @@ def layered_mesh(
     labels[(local == 4) & (fj == ny - 2)] = "y_max"
     labels[(local == 0) & (fk == 0)] = "bottom"
     labels[(local == 1) & (fk + 1 == top_k)] = "top"
+    void = tops[col_seg] <= bottom + tol  # (nx-1,) columns of a void segment
+    next_void = np.r_[void[1:], False][fi]
+    prev_void = np.r_[False, void[:-1]][fi]
+    labels[(((local == 3) & next_void) | ((local == 5) & prev_void)) & (labels == "")] = (
+        "abutments"
+    )
     labels[((local == 3) | (local == 5)) & (labels == "")] = "steps"
     for sp, i0, i1, j0, j1, k_s in split_k:
         inside = (fi >= i0) & (fi < i1) & (fj >= j0) & (fj < j1)
@@ -509,7 +523,7 @@ def layered_mesh(
         labels[(local == 1) & (fk + 1 == k_s) & inside & (labels == "")] = f"{sp.name}_lower"
     if np.any(labels == ""):  # pragma: no cover - a construction error, not an input error
         raise RuntimeError(f"{int(np.sum(labels == ''))} boundary faces left unclassified")
-    for name in ("x_min", "x_max", "y_min", "y_max", "bottom", "top", "steps"):
+    for name in ("x_min", "x_max", "y_min", "y_max", "bottom", "top", "steps", "abutments"):
         face_sets[name] = faces[labels == name]
         node_sets[name] = np.unique(face_sets[name])
     for sp, *_ in split_k:

@@ -630,6 +630,9 @@ def build_track_on_soil(
     seg_of = np.clip(
         np.searchsorted([s.x1 for s in smesh.segments], xyz[:, 0] - 1e-9), 0, len(segments) - 1
     )
+    # a support node at the end of a void (a bridge's abutment) stands on the soil after it
+    void = np.array([not s.layers for s in smesh.segments])
+    seg_of = np.where(void[seg_of], seg_of + 1, seg_of)
     soil_nodes = np.zeros(nodes.size, dtype=np.int64)
     h_top = np.zeros(nodes.size)
     cell_mod = np.zeros((nodes.size, 2))

@@ -1,8 +1,9 @@
 """The model of a track standing on the 3D substructure, from its case.
 
 The substructure follows the segments' layer stacks (``segments[i].layers``) over the track's
-length and ``substructure.width``, except under bridges (:func:`soil_segments`: the girders stand
-on their bearings and piers; the end face at an abutment is fixed, :func:`abutment_faces`); each sleeper/slab node is joined to the solid node under it
+length and ``substructure.width``, except under bridges (:func:`soil_segments`: the girders
+stand on their bearings and piers; the end face at an abutment is fixed,
+:func:`abutment_faces`); each sleeper/slab node is joined to the solid node under it
 by the interface of ``substructure.interface`` (:func:`fetrack.model.coupled.build_track_on_soil`).
 With ``substructure.mesh`` the substructure is that mesh and the supports are tied to its top
 faces (:func:`fetrack.model.track_on_mesh.build_track_on_mesh`).
@@ -182,37 +183,28 @@ def _build_coupled(case: Case, mesh: TrackMesh) -> CoupledModel:
 
 
 def soil_segments(case: Case) -> list[Segment]:
-    """The resolved segments the substructure lies under: those that are not bridges (a
-    bridge's girders stand on their bearings and piers, with no soil under them).
-
-    Raises
-    ------
-    NotImplementedError
-        A bridge between two stretches of soil: the substructure is one block, so the soil
-        segments must follow one another (a bridge at either end or both ends only).
-    """
+    """The resolved segments the substructure spans: from the first to the last segment that
+    is not a bridge. A bridge's girders stand on their bearings and piers with no soil under
+    them: a bridge at either end of the track lies beyond the substructure's end face, one
+    between two stretches of soil is a void of the mesh (no cells, ``layers = ()``) between
+    them (:func:`fetrack.mesh.soil.layered_mesh`)."""
     segments = case.resolved_segments()
     on_soil = [i for i, seg in enumerate(segments) if seg.bridge is None]
-    gaps = [i for i in range(on_soil[0], on_soil[-1]) if segments[i].bridge is not None]
-    if gaps:
-        raise NotImplementedError(
-            f"segments[{gaps[0]}] ('{segments[gaps[0]].name}'): a bridge between two "
-            "stretches of the [substructure] (two soil blocks, one either side) is not "
-            "implemented; the substructure is one block under the segments that are not "
-            "bridges, so bridges may only be at the ends of the track"
-        )
-    return [segments[i] for i in on_soil]
+    return list(segments[on_soil[0] : on_soil[-1] + 1])
 
 
 def abutment_faces(case: Case) -> list[str]:
-    """The end faces of the substructure (``"x_min"``, ``"x_max"``) at a bridge abutment:
-    where a bridge segment continues the track beyond the soil.
+    """The face sets of the substructure at a bridge abutment: ``"x_min"`` / ``"x_max"``
+    where a bridge continues the track beyond the soil's end, ``"abutments"`` (the faces
+    that end the soil at a void, :func:`fetrack.mesh.soil.layered_mesh`) where a bridge lies
+    between two stretches of soil.
 
     Those faces are fixed whatever ``substructure.boundaries.ends`` says: the fill there is
     retained by the abutment, a concrete body some hundred times stiffer than the fill
     (30 GPa against 0.1–0.3 GPa), taken rigid; the soil does not continue beyond it, so an
     absorbing face (standing for soil continuing to infinity) would be the wrong model, and
-    the bridge's first bearing stands on the same abutment (support 0, rigid or a spring).
+    the bridge's first bearing stands on the same abutment (support 0 or n, rigid or a
+    spring).
     """
     segments = case.resolved_segments()
     faces = []
@@ -220,6 +212,8 @@ def abutment_faces(case: Case) -> list[str]:
         faces.append("x_min")
     if segments[-1].bridge is not None:
         faces.append("x_max")
+    if any(seg.bridge is not None for seg in soil_segments(case)):
+        faces.append("abutments")
     return faces
 
 
