@@ -278,3 +278,23 @@ def test_the_bridge_may_come_first():
     alone = float(simulate(build_model(Case.from_dict(d))).probe("u")[0])
     assert alone < -5e-4
     assert combined == pytest.approx(alone, rel=5e-3)
+
+
+def test_the_mesh_has_no_cells_under_a_bridge_and_fixed_faces_at_its_abutments():
+    from fetrack.mesh.soil import Layer, MeshSizing, SoilSegment, layered_mesh
+
+    soil = (Layer("fpl", 0.3), Layer("subsoil", 0.9))
+    segments = [
+        SoilSegment("a", 0.0, 3.0, soil),
+        SoilSegment("bridge", 3.0, 7.0, ()),
+        SoilSegment("b", 7.0, 9.0, soil),
+    ]
+    mesh = layered_mesh(segments, 2.0, MeshSizing(along=0.5, near=0.5, far=0.5)).mesh
+    centre_x = mesh.nodes[mesh.cells, 0].mean(axis=1)
+    assert not np.any((centre_x > 3.0) & (centre_x < 7.0))
+    faces = mesh.face_sets["abutments"]
+    np.testing.assert_array_equal(np.unique(mesh.nodes[faces, 0]), [3.0, 7.0])
+    # both faces whole: 4 cells across the 2 m width, 3 over the depth (0.3 m; 0.9 m as two)
+    assert faces.shape[0] == 2 * 4 * 3
+    with pytest.raises(CaseError, match=r"segments\[0\] \('bridge'\)\.layers"):
+        layered_mesh(segments[1:], 2.0, MeshSizing(along=0.5, near=0.5, far=0.5))

@@ -26,7 +26,7 @@ Named sets (node sets hold node indices; face sets outward counter-clockwise qua
 ``steps``
     Vertical free faces where neighbouring segments' tops differ.
 ``abutments``
-    The vertical faces that end the soil at a *void*: a segment between two others without
+    (Only with a void.) The vertical faces that end the soil at a *void*: a segment between two others without
     layers (``layers = ()``: the spans of a bridge, with no soil under them), whose columns
     have no cells.
 ``interface:<segment>:<upper>/<lower>``
@@ -523,7 +523,8 @@ def layered_mesh(
         labels[(local == 1) & (fk + 1 == k_s) & inside & (labels == "")] = f"{sp.name}_lower"
     if np.any(labels == ""):  # pragma: no cover - a construction error, not an input error
         raise RuntimeError(f"{int(np.sum(labels == ''))} boundary faces left unclassified")
-    for name in ("x_min", "x_max", "y_min", "y_max", "bottom", "top", "steps", "abutments"):
+    named = ["x_min", "x_max", "y_min", "y_max", "bottom", "top", "steps"]
+    for name in named + (["abutments"] if np.any(void) else []):
         face_sets[name] = faces[labels == name]
         node_sets[name] = np.unique(face_sets[name])
     for sp, *_ in split_k:
