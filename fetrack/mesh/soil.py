@@ -26,9 +26,9 @@ Named sets (node sets hold node indices; face sets outward counter-clockwise qua
 ``steps``
     Vertical free faces where neighbouring segments' tops differ.
 ``abutments``
-    (Only with a void.) The vertical faces that end the soil at a *void*: a segment between two others without
-    layers (``layers = ()``: the spans of a bridge, with no soil under them), whose columns
-    have no cells.
+    (Only with a void.) The vertical faces that end the soil at a *void*: a segment between
+    two others without layers (``layers = ()``: the spans of a bridge, with no soil under
+    them), whose columns have no cells.
 ``interface:<segment>:<upper>/<lower>``
     A layer interface of a segment (faces of the cells *below* it, normal +z; their nodes).
 ``<split>_upper``, ``<split>_lower``
