@@ -513,9 +513,7 @@ def layered_mesh(
     void = tops[col_seg] <= bottom + tol  # (nx-1,) columns of a void segment
     next_void = np.r_[void[1:], False][fi]
     prev_void = np.r_[False, void[:-1]][fi]
-    labels[(((local == 3) & next_void) | ((local == 5) & prev_void)) & (labels == "")] = (
-        "abutments"
-    )
+    labels[(((local == 3) & next_void) | ((local == 5) & prev_void)) & (labels == "")] = "abutments"
     labels[((local == 3) | (local == 5)) & (labels == "")] = "steps"
     for sp, i0, i1, j0, j1, k_s in split_k:
         inside = (fi >= i0) & (fi < i1) & (fj >= j0) & (fj < j1)
