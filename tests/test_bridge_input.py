@@ -13,6 +13,7 @@ from fetrack.errors import CaseError
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples/seed003_bridge.toml"
+DROP = object()  # removes the entry
 
 MISTAKES = {
     "girders do not fill the segment": (
@@ -43,6 +44,33 @@ MISTAKES = {
         {("type",): "slab"},
         r"stack is only allowed in a 'layered' segment",
     ),
+    "settlement history with times not increasing": (
+        {
+            ("bridge", "settlements", 0, "value"): DROP,
+            ("bridge", "settlements", 0, "history"): [[0.0, 0.0], [0.5, 0.004], [0.5, 0.01]],
+        },
+        r"segments\[0\].bridge.settlements\[0\].*history times must be strictly increasing: "
+        r"history\[2\]\[0\] = 0.5 s is not after history\[1\]\[0\] = 0.5 s",
+    ),
+    "settlement history of a support that does not exist": (
+        {
+            ("bridge", "settlements", 0, "value"): DROP,
+            ("bridge", "settlements", 0, "pier"): 12,
+            ("bridge", "settlements", 0, "history"): [[0.0, 0.0], [1.0, 0.01]],
+        },
+        r"bridge.settlements\[0\].pier = 12 does not exist: .* supports 0 … 8",
+    ),
+    "settlement history of one row": (
+        {
+            ("bridge", "settlements", 0, "value"): DROP,
+            ("bridge", "settlements", 0, "history"): [[0.0, 0.01]],
+        },
+        r"segments\[0\].bridge.settlements\[0\].*needs at least two rows",
+    ),
+    "settlement with both value and history": (
+        {("bridge", "settlements", 0, "history"): [[0.0, 0.0], [1.0, 0.01]]},
+        r"segments\[0\].bridge.settlements\[0\].*give value .* or history .* exactly one",
+    ),
     "unknown girder material": (
         {("bridge", "girder", "material"): "unobtainium"},
         r"segments\[0\].bridge.girder.material = 'unobtainium' is not defined",
@@ -57,7 +85,10 @@ def _edited(values: dict) -> dict:
         node = data["segments"][0]
         for step in path[:-1]:
             node = node[step]
-        node[path[-1]] = value
+        if value is DROP:
+            del node[path[-1]]
+        else:
+            node[path[-1]] = value
     return data
 
 

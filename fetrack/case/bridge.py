@@ -23,14 +23,25 @@ half-model of one track).
 
 from __future__ import annotations
 
-from typing import Annotated
+from itertools import pairwise
+from typing import Annotated, Self
 
-from pydantic import Field
+import numpy as np
+from pydantic import Field, model_validator
 
 from fetrack.case.base import CaseModel, FiniteFloat, NonNegativeFloat, PositiveFloat
 from fetrack.case.stack import LayeredTrack, check_layers
 
-__all__ = ["Bearing", "Bridge", "Girder", "Pier", "PierSettlement", "check_bridge", "girder_spans"]
+__all__ = [
+    "Bearing",
+    "Bridge",
+    "Girder",
+    "Pier",
+    "PierSettlement",
+    "check_bridge",
+    "girder_spans",
+    "piecewise_linear",
+]
 
 
 class Girder(CaseModel):
@@ -82,11 +93,80 @@ class Pier(CaseModel):
     mass: NonNegativeFloat = 0.0
 
 
+def piecewise_linear(
+    times: tuple[float, ...], values: tuple[float, ...], t: float
+) -> tuple[float, float]:
+    """The value and the rate (per s) at ``t`` (s) of the piecewise linear law through
+    ``(times, values)`` (strictly increasing times), held constant outside them.
+
+    At a knot the rate is the mean of the two neighbouring slopes (a step at a step time of a
+    time integrator is sampled at its middle)."""
+    value = float(np.interp(t, times, values))
+    slopes = [0.0, *((b - a) / (tb - ta) for (ta, a), (tb, b) in pairwise(zip(times, values))), 0.0]
+    k = int(np.searchsorted(times, t, side="right"))  # slope k lies between knots k-1 and k
+    at_knot = k > 0 and abs(t - times[k - 1]) <= 1e-12 * max(1.0, abs(t))
+    rate = 0.5 * (slopes[k - 1] + slopes[k]) if at_knot else slopes[k]
+    return value, rate
+
+
 class PierSettlement(CaseModel):
-    """``[[segments.bridge.settlements]]``: the settlement of one support, m (down positive)."""
+    """``[[segments.bridge.settlements]]``: the settlement of one support, m (down positive).
+
+    ``value``: a static offset (m). ``history``: ``[[t, d], ...]`` (s, m), at least two rows of
+    strictly increasing times, piecewise linear, held at its end values outside them. One of
+    the two is required.
+    """
 
     pier: Annotated[int, Field(ge=0)]
-    value: FiniteFloat
+    value: FiniteFloat | None = None
+    history: tuple[tuple[FiniteFloat, FiniteFloat], ...] | None = None
+
+    @model_validator(mode="after")
+    def _one_law(self) -> Self:
+        if (self.value is None) == (self.history is None):
+            raise ValueError(
+                "give value (m, a static offset) or history ([[t (s), d (m)], ...]), "
+                "exactly one of them"
+            )
+        if self.history is not None:
+            times = [row[0] for row in self.history]
+            if len(times) < 2:
+                raise ValueError(
+                    f"history = {[list(r) for r in self.history]} needs at least two rows "
+                    "[t (s), d (m)]"
+                )
+            for i, (a, b) in enumerate(pairwise(times)):
+                if b <= a:
+                    raise ValueError(
+                        f"history times must be strictly increasing: history[{i + 1}][0] = "
+                        f"{b} s is not after history[{i}][0] = {a} s"
+                    )
+        return self
+
+    def at(self, t: float) -> tuple[float, float]:
+        """The settlement (m, down positive) and its rate (m/s) at ``t`` (s)."""
+        if self.history is None:
+            assert self.value is not None  # _one_law
+            return self.value, 0.0
+        times = tuple(r[0] for r in self.history)
+        return piecewise_linear(times, tuple(r[1] for r in self.history), t)
+
+    @property
+    def initial(self) -> float:
+        """The settlement of the static states, ``d(0)``, m."""
+        return self.at(0.0)[0]
+
+    @property
+    def moves(self) -> bool:
+        """Whether the settlement changes in time (a ``history`` that is not constant)."""
+        return self.history is not None and len({r[1] for r in self.history}) > 1
+
+    @property
+    def nonzero(self) -> bool:
+        """Whether the support settles at any time."""
+        if self.history is None:
+            return self.value != 0.0
+        return any(r[1] != 0.0 for r in self.history)
 
 
 class Bridge(CaseModel):

@@ -19,7 +19,9 @@ The support component of ``layered`` segments with a ``[segments.bridge]`` table
 - a support's settlement ``d`` as the permanent force ``−K d`` of the springs whose base it
   lowers (the bearings on a rigid support, the pier spring otherwise; seed 003 eq. 11) —
   :class:`~fetrack.mesh.parts.NodalLoadGroup`, added to the self-weight so that the static
-  state and the dynamic run carry the same settled supports.
+  state and the dynamic run carry the same settled supports; a settlement ``history`` gives
+  this force for ``d(0)`` and, for the dynamic run, the springs' :class:`BaseMotionGroup`
+  (their stiffness, damping and ``d(t)``).
 
 None of it is a *bed*: on a 3D substructure the piers would need foundations in the soil,
 which are not modelled (``NotImplementedError``).
@@ -37,6 +39,7 @@ from fetrack.materials import GRAVITY, RAIL_SECTIONS
 from fetrack.mesh.parts import (
     SLEEPER_Z,
     TOL,
+    BaseMotionGroup,
     MassGroup,
     NodalLoadGroup,
     NodeBuilder,
@@ -134,7 +137,7 @@ class StackOnBridge:
                 "soil) is not implemented; model the approaches on the substructure and the "
                 "bridge's piers as springs in a case without it"
             )
-        if any(s.value != 0.0 for s in bridge.settlements) and not case.analysis.gravity:
+        if any(s.nonzero for s in bridge.settlements) and not case.analysis.gravity:
             raise CaseError(
                 f"segments '{seg.name}'.bridge.settlements need analysis.gravity = true: the "
                 "settled supports are part of the self-weight state (seed 003 eq. 11)"
@@ -209,12 +212,12 @@ class StackOnBridge:
         ends: NDArray[np.int64],
         parts: SupportParts,
     ) -> None:
-        """The bearings, the supports and the settlement forces."""
+        """The bearings, the supports, the settlement forces and the settling bases."""
         seg = layout.segment
         n = len(spans)
         settle = np.zeros(n + 1)
         for s in bridge.settlements:
-            settle[s.pier] = s.value
+            settle[s.pier] = s.initial
         b = bridge.bearings
         per_end = bridge.share * b.count
         kv, cv = per_end * b.stiffness, per_end * b.damping
@@ -224,9 +227,12 @@ class StackOnBridge:
         support_of = np.concatenate([np.arange(n), np.arange(1, n + 1)])
         bearing_x = np.concatenate([bearings[:, 0], bearings[:, 1]])
         pier = bridge.piers
+        # per support: the nodes on springs to the ground whose base it lowers, their k and c
+        grounded: list[tuple[NDArray[np.int64], float, float]] = []
         if pier.stiffness is None:
             base = np.full(girder_nodes.size, -1, dtype=np.int64)
             loads = NodalLoadGroup(f"settlement:{seg.name}", girder_nodes, -kv * settle[support_of])
+            grounded = [(girder_nodes[support_of == i], kv, cv) for i in range(n + 1)]
         else:
             x_sup = support_positions(seg, spans)
             z = np.full(n + 1, SLEEPER_Z * (len(seg.stack.layers if seg.stack else ()) + 2))
@@ -249,6 +255,7 @@ class StackOnBridge:
                     MassGroup(f"piers:{seg.name}", tops, np.full(n + 1, bridge.share * pier.mass))
                 )
             loads = NodalLoadGroup(f"settlement:{seg.name}", tops, -kp * settle)
+            grounded = [(tops[i : i + 1], kp, cp) for i in range(n + 1)]
         m = girder_nodes.size
         parts.springs.append(
             SpringGroup(
@@ -262,3 +269,17 @@ class StackOnBridge:
         )
         if np.any(settle != 0.0):
             parts.loads.append(loads)
+        for s in bridge.settlements:
+            if s.moves:
+                assert s.history is not None  # PierSettlement.moves
+                at, k, c = grounded[s.pier]
+                parts.base_motions.append(
+                    BaseMotionGroup(
+                        f"settlement:{seg.name}:{s.pier}",
+                        at,
+                        np.full(at.size, k),
+                        np.full(at.size, c),
+                        np.array([r[0] for r in s.history]),
+                        np.array([r[1] for r in s.history]),
+                    )
+                )

@@ -103,6 +103,24 @@ class NodalLoadGroup:
 
 
 @dataclass(frozen=True)
+class BaseMotionGroup:
+    """Spring–dashpots to the ground whose base settles in time by a prescribed ``d(t)``
+    (a bridge support's settlement history, seed 003 eq. 11): at each of ``nodes`` ``(n,)``
+    the spring's ``stiffness`` ``(n,)`` N/m and ``damping`` ``(n,)`` N s/m along
+    ``component``; ``d(t)`` is piecewise linear through ``times`` ``(m,)`` s and ``settlement``
+    ``(m,)`` m (down positive), held outside them. The static states hold ``−K d(0)`` (a
+    :class:`NodalLoadGroup`); a dynamic run adds ``−K (d(t) − d(0)) − C ḋ(t)``."""
+
+    name: str
+    nodes: NDArray[np.int64]
+    stiffness: NDArray[np.float64]
+    damping: NDArray[np.float64]
+    times: NDArray[np.float64]
+    settlement: NDArray[np.float64]
+    component: int = 2
+
+
+@dataclass(frozen=True)
 class RailLine:
     """One rail: its nodes in increasing x and its seats.
 
@@ -146,7 +164,8 @@ class TrackMesh:
     """Nodes, beams, springs, point masses and named sets of the track superstructure.
 
     ``embedded`` lists slabs to be embedded in the substructure (not meshed here); ``loads``
-    the permanent nodal forces of settled supports."""
+    the permanent nodal forces of settled supports, ``base_motions`` the springs whose base
+    settles in time."""
 
     nodes: NDArray[np.float64]
     beams: tuple[BeamGroup, ...]
@@ -157,6 +176,7 @@ class TrackMesh:
     embedded: tuple[EmbeddedSlab, ...] = ()
     masses: tuple[MassGroup, ...] = ()
     loads: tuple[NodalLoadGroup, ...] = ()
+    base_motions: tuple[BaseMotionGroup, ...] = ()
 
     @property
     def n_nodes(self) -> int:

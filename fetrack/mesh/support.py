@@ -29,7 +29,14 @@ from numpy.typing import NDArray
 
 from fetrack.case import Case, Segment
 from fetrack.errors import CaseError
-from fetrack.mesh.parts import BeamGroup, MassGroup, NodalLoadGroup, NodeBuilder, SpringGroup
+from fetrack.mesh.parts import (
+    BaseMotionGroup,
+    BeamGroup,
+    MassGroup,
+    NodalLoadGroup,
+    NodeBuilder,
+    SpringGroup,
+)
 
 
 @dataclass(frozen=True)
@@ -57,7 +64,8 @@ class SupportParts:
     of grounded springs along ux, uy, uz and the rotation about y (N/m, N m/rad; N s/m,
     N m s/rad): the support's foundation, replaced by the interface on a substructure.
     ``springs`` are the component's own spring–dashpot groups (between its nodes, or grounded
-    ones the interface must not replace), ``masses`` its point masses.
+    ones the interface must not replace), ``masses`` its point masses, ``loads`` its permanent
+    nodal forces and ``base_motions`` its springs whose base settles in time.
     """
 
     beams: list[BeamGroup] = field(default_factory=list)
@@ -68,6 +76,7 @@ class SupportParts:
     )
     seat_nodes: dict[tuple[int, float], int] = field(default_factory=dict)
     loads: list[NodalLoadGroup] = field(default_factory=list)
+    base_motions: list[BaseMotionGroup] = field(default_factory=list)
 
 
 class SupportComponent(Protocol):

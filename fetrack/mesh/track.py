@@ -280,6 +280,7 @@ def build_track_mesh(case: Case) -> TrackMesh:
         embedded=tuple(embedded),
         masses=tuple(m for parts in support_parts for m in parts.masses),
         loads=tuple(f for parts in support_parts for f in parts.loads),
+        base_motions=tuple(g for parts in support_parts for g in parts.base_motions),
     )
 
 

@@ -24,6 +24,7 @@ from fetrack.elements.dofs import (
 from fetrack.elements.spring import grounded_spring, two_node_spring
 from fetrack.materials import GRAVITY
 from fetrack.mesh.parts import BeamGroup, MassGroup, SpringGroup, TrackMesh
+from fetrack.model.base_motion import BaseMotionLoad, base_motion_load
 from fetrack.model.foundation import TensionFreeRows
 
 
@@ -37,7 +38,9 @@ class TrackOperators:
     003 eq. 11), which belong to the same initial state. ``foundation_load`` ``(n_free,)`` is
     the load of a foundation settlement (``[settlement]``, :mod:`fetrack.model.foundation`;
     N, ``None``: none). ``tension_free`` lists the rows of the tension-free springs, which
-    ``stiffness`` and ``damping`` hold as if bonded.
+    ``stiffness`` and ``damping`` hold as if bonded. ``base_motion`` is the time-dependent
+    load of spring bases that settle during a dynamic run (a bridge support's settlement
+    history, :mod:`fetrack.model.base_motion`; ``None``: none).
     """
 
     dofmap: DofMap
@@ -47,6 +50,7 @@ class TrackOperators:
     gravity: NDArray[np.float64]
     foundation_load: NDArray[np.float64] | None = None
     tension_free: TensionFreeRows | None = None
+    base_motion: BaseMotionLoad | None = None
 
     @property
     def n_dofs(self) -> int:
@@ -161,4 +165,5 @@ def assemble_track(mesh: TrackMesh, lumped_mass: bool = False) -> TrackOperators
         damping=dofmap.reduce_matrix(C),
         stiffness=dofmap.reduce_matrix(K),
         gravity=dofmap.reduce_vector(gravity_full),
+        base_motion=base_motion_load(mesh.base_motions, dofmap),
     )

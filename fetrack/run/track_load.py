@@ -5,8 +5,10 @@
 (:func:`standing_load`): with ``analysis.gravity`` the track's self-weight
 (:attr:`~fetrack.model.assembly.TrackOperators.gravity`), and a foundation settlement's load
 (:attr:`~fetrack.model.assembly.TrackOperators.foundation_load`), all ``(n_t,)`` in N on the
-reduced track DOFs. The standing load's static state is the state before the traffic
-(:mod:`fetrack.run.traffic`). A vehicle's wheel forces are not part of it (the integrators of
+reduced track DOFs; after ``t = 0`` also the load of spring bases that settle in time (a
+bridge support's settlement history beyond its ``d(0)``, which the standing load holds:
+:class:`~fetrack.model.base_motion.BaseMotionLoad`). The standing load's static state is the
+state before the traffic (:mod:`fetrack.run.traffic`). A vehicle's wheel forces are not part of it (the integrators of
 :mod:`fetrack.integrators.mixed` and :mod:`fetrack.integrators.mixed_soil` add them).
 """
 
@@ -52,6 +54,9 @@ def external_force(model: Model, loads: LoadSet, t: float) -> FloatArray:
     standing = standing_load(model)
     if standing is not None:
         f = f + standing
+    motion = track_operators(model).base_motion
+    if motion is not None:
+        f = f + motion.force(t)
     return f
 
 
