@@ -102,7 +102,8 @@ def piecewise_linear(
     At a knot the rate is the mean of the two neighbouring slopes (a step at a step time of a
     time integrator is sampled at its middle)."""
     value = float(np.interp(t, times, values))
-    slopes = [0.0, *((b - a) / (tb - ta) for (ta, a), (tb, b) in pairwise(zip(times, values))), 0.0]
+    rows = pairwise(zip(times, values, strict=True))
+    slopes = [0.0, *((b - a) / (tb - ta) for (ta, a), (tb, b) in rows), 0.0]
     k = int(np.searchsorted(times, t, side="right"))  # slope k lies between knots k-1 and k
     at_knot = k > 0 and abs(t - times[k - 1]) <= 1e-12 * max(1.0, abs(t))
     rate = 0.5 * (slopes[k - 1] + slopes[k]) if at_knot else slopes[k]

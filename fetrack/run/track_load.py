@@ -8,8 +8,9 @@
 reduced track DOFs; after ``t = 0`` also the load of spring bases that settle in time (a
 bridge support's settlement history beyond its ``d(0)``, which the standing load holds:
 :class:`~fetrack.model.base_motion.BaseMotionLoad`). The standing load's static state is the
-state before the traffic (:mod:`fetrack.run.traffic`). A vehicle's wheel forces are not part of it (the integrators of
-:mod:`fetrack.integrators.mixed` and :mod:`fetrack.integrators.mixed_soil` add them).
+state before the traffic (:mod:`fetrack.run.traffic`). A vehicle's wheel forces are not part
+of it (the integrators of :mod:`fetrack.integrators.mixed` and
+:mod:`fetrack.integrators.mixed_soil` add them).
 """
 
 from __future__ import annotations
