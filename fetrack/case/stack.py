@@ -7,7 +7,10 @@ substructure through it), or on the girders of a bridge (``[segments.bridge]``,
 :mod:`fetrack.case.bridge`). A layer of finite ``length`` is a row of separate pieces with a
 ``joint`` between them (CRTS I: track slabs of at most 4.962 m with 70 mm joints), laid over
 each piece of the layer beneath (on a bridge: on each girder). The layers are beams on the track
-axis: two rails bear on the same layer node at their x (the stack's torsion is not modelled).
+axis: two rails bear on the same layer node at their x (the stack's torsion is not modelled),
+unless ``grillage`` (:mod:`fetrack.mesh.grillage`): the layers then twist, their spring layers
+resist the twist over the upper layer's width, and the rails bear on rigid cross members of
+the top layer at their own y, so that a load on one rail twists the slab.
 """
 
 from __future__ import annotations
@@ -72,11 +75,13 @@ class LayeredTrack(CaseModel):
     """``[segments.stack]``: the beam layers under the railpads of a ``layered`` segment.
 
     ``element_length`` (m) is the largest beam element of the layers (and of a bridge's
-    girders); every seat, joint, piece end and bearing is a node.
+    girders); every seat, joint, piece end and bearing is a node. ``grillage``: the layers
+    twist and the rails bear at their own y (see the module docstring).
     """
 
     layers: Annotated[tuple[StackLayer, ...], Field(min_length=1)]
     element_length: PositiveFloat = 0.5
+    grillage: bool = False
 
 
 def lay_pieces(

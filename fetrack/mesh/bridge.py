@@ -137,6 +137,12 @@ class StackOnBridge:
                 "soil) is not implemented; model the approaches on the substructure and the "
                 "bridge's piers as springs in a case without it"
             )
+        if seg.stack.grillage:
+            raise NotImplementedError(
+                f"segment '{seg.name}': a grillage stack (stack.grillage = true) on a bridge is "
+                "not implemented (the girder and its bearings would have to resist the twist: "
+                "no girder torsion or bearing pairs across the deck yet); use grillage = false"
+            )
         if any(s.nonzero for s in bridge.settlements) and not case.analysis.gravity:
             raise CaseError(
                 f"segments '{seg.name}'.bridge.settlements need analysis.gravity = true: the "

@@ -18,6 +18,9 @@ ill-conditioned, keep their grid (and the spring layers stay lumped on it); only
 Off a bridge (:class:`StackOnBed`) the bottom layer rests on its ``below`` layer to the ground
 or, without it, on the segment's elastic bed (``segments[i].support``, N/m³ over the layer's
 width); either is the component's *bed*, which the interface replaces on a 3D substructure.
+
+With ``grillage`` the layers twist and the rails bear on cross members of the top layer
+(:mod:`fetrack.mesh.grillage`); only off a bridge and off a substructure for now.
 """
 
 from __future__ import annotations
@@ -27,10 +30,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from fetrack.case import Case, LayerJoint, StackLayer
+from fetrack.case import Case, LayerJoint, Plane, StackLayer
 from fetrack.case.stack import lay_pieces
 from fetrack.elements.dofs import Dof
 from fetrack.errors import CaseError
+from fetrack.mesh.grillage import rail_arms, rocking_stiffness, torsion_constant
 from fetrack.mesh.parts import (
     SLEEPER_Z,
     TOL,
@@ -78,9 +82,11 @@ class StackBottom:
     grid: NDArray[np.float64]
 
 
-def layer_section(case: Case, layer: StackLayer) -> tuple[SectionConstants, tuple[float, float]]:
-    """The beam section of a layer (no torsion: the layers are on the track axis) and its
-    material's Rayleigh ``(alpha, beta)``."""
+def layer_section(
+    case: Case, layer: StackLayer, grillage: bool = False
+) -> tuple[SectionConstants, tuple[float, float]]:
+    """The beam section of a layer (torsion only in a ``grillage``: else the layers are on the
+    track axis and nothing twists them) and its material's Rayleigh ``(alpha, beta)``."""
     mat = case.material(layer.material)
     sec = SectionConstants(
         young=mat.young,
@@ -88,7 +94,7 @@ def layer_section(case: Case, layer: StackLayer) -> tuple[SectionConstants, tupl
         area=layer.area,
         second_moment_vertical=layer.inertia,
         second_moment_lateral=layer.thickness * layer.width**3 / 12.0,
-        torsion_constant=0.0,
+        torsion_constant=torsion_constant(layer.width, layer.thickness) if grillage else 0.0,
         density=mat.density,
     )
     return sec, mat.damping.coefficients() if mat.damping else (0.0, 0.0)
@@ -98,21 +104,31 @@ Joint = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray
 """``(upper nodes, lower nodes (-1: the ground), tributary lengths (m), x (m))``, each ``(n,)``."""
 
 
-def joint_springs(name: str, joint: LayerJoint, pieces: list[Joint]) -> SpringGroup:
+def joint_springs(
+    name: str, joint: LayerJoint, pieces: list[Joint], rocking_width: float | None = None
+) -> SpringGroup:
     """Spring–dashpots of a continuous layer ``joint`` between the upper and lower nodes of
     each of ``pieces``, each with its tributary length ``l``: vertical ``k l``, ``c l``; along
-    x and y an undamped ``k_h l``."""
+    x and y an undamped ``k_h l``; with ``rocking_width`` (m, a grillage) also about x,
+    ``k w²/12 l`` and ``c w²/12 l`` (:func:`fetrack.mesh.grillage.rocking_stiffness`)."""
     upper, lower, length, x = (np.concatenate([p[i] for p in pieces]) for i in range(4))
     kh = (joint.horizontal_stiffness or joint.stiffness) * length
     zero = np.zeros(length.size)
+    k = [kh, kh, joint.stiffness * length]
+    c = [zero, zero, joint.damping * length]
+    components = [int(Dof.UX), int(Dof.UY), int(Dof.UZ)]
+    if rocking_width is not None:
+        k.append(rocking_stiffness(joint.stiffness, rocking_width) * length)
+        c.append(rocking_stiffness(joint.damping, rocking_width) * length)
+        components.append(int(Dof.RX))
     return SpringGroup(
         name=name,
         node_a=upper.astype(np.int64),
         node_b=lower.astype(np.int64),
-        stiffness=np.column_stack([kh, kh, joint.stiffness * length]),
-        damping=np.column_stack([zero, zero, joint.damping * length]),
+        stiffness=np.column_stack(k),
+        damping=np.column_stack(c),
         x=x,
-        components=(int(Dof.UX), int(Dof.UY), int(Dof.UZ)),
+        components=tuple(components),
     )
 
 
@@ -147,9 +163,14 @@ def build_stack(
     stack = seg.stack
     if stack is None:  # Segment._layered asks layered segments for a stack
         raise CaseError(f"segment '{seg.name}' has no [segments.stack]")
+    if stack.grillage and layout.case.analysis.plane is Plane.VERTICAL:
+        raise CaseError(
+            f"segments '{seg.name}'.stack.grillage = true needs analysis.plane = '3d': the "
+            "vertical plane holds the rotation about x that the grillage's layers twist by"
+        )
     layers = stack.layers
     n_layers = len(layers)
-    sections = [layer_section(layout.case, layer) for layer in layers]
+    sections = [layer_section(layout.case, layer, stack.grillage) for layer in layers]
     seats = layout.seat_x[layout.seat_ids]
     conn: list[list[NDArray[np.int64]]] = [[] for _ in layers]
     joints: list[list[Joint]] = [[] for _ in layers]
@@ -225,13 +246,22 @@ def build_stack(
             )
         below = layer.below
         if joints[i] and below is not None:
-            parts.springs.append(joint_springs(f"stack:{seg.name}:{layer.name}", below, joints[i]))
+            rocking = layer.width if stack.grillage else None
+            name = f"stack:{seg.name}:{layer.name}"
+            parts.springs.append(joint_springs(name, below, joints[i], rocking))
     all_top = np.concatenate(top_nodes)
     all_x = np.concatenate(top_x)
-    for s in layout.seat_ids:
-        node = int(all_top[int(np.argmin(np.abs(all_x - layout.seat_x[s])))])
-        for y in layout.rail_y:
-            parts.seat_nodes[(int(s), float(y))] = node
+    seat_ids = np.asarray(layout.seat_ids, dtype=np.int64)
+    under = all_top[np.argmin(np.abs(all_x[None, :] - layout.seat_x[seat_ids][:, None]), axis=1)]
+    rail_y = np.asarray(layout.rail_y, dtype=np.float64)
+    on = np.repeat(under[:, None], rail_y.size, axis=1)
+    if stack.grillage:
+        on, arms = rail_arms(f"stack:{seg.name}:arms", nodes, under, rail_y, sections[0][0])
+        if arms is not None:
+            parts.beams.append(arms)
+    for i, s in enumerate(seat_ids):
+        for j, y in enumerate(rail_y):
+            parts.seat_nodes[(int(s), float(y))] = int(on[i, j])
     return bottoms
 
 
@@ -258,6 +288,12 @@ class StackOnBed:
     def build(self, layout: SeatLayout, nodes: NodeBuilder) -> SupportParts:
         """The layers under ``layout``'s seats and their bed (see the module docstring)."""
         seg = layout.segment
+        if seg.stack is not None and seg.stack.grillage and layout.case.substructure is not None:
+            raise NotImplementedError(
+                f"segment '{seg.name}': a grillage stack (stack.grillage = true) on the "
+                "[substructure] is not implemented (its interface carries the layers' axis "
+                "nodes only, not their twist); use grillage = false there"
+            )
         parts = SupportParts()
         (bottom,) = build_stack(layout, nodes, [(seg.x0, seg.x1)], [np.zeros(0)], parts)
         assert seg.stack is not None  # build_stack checked it
@@ -270,4 +306,19 @@ class StackOnBed:
         else:
             k, c = elastic_bed(seg, layer.width * bottom.tributary, "stack layers")
         parts.bed.append((bottom.nodes, k, c))
+        if seg.stack.grillage:
+            # the bed's twist about x (the bed's columns are ux, uy, uz, ry): its own grounded
+            # springs, k w²/12 per metre of the vertical bed k
+            w2 = layer.width**2 / 12.0
+            parts.springs.append(
+                SpringGroup(
+                    f"stack:{seg.name}:{layer.name}:rocking",
+                    bottom.nodes,
+                    np.full(bottom.nodes.size, -1, dtype=np.int64),
+                    (k[:, 2] * w2)[:, None],
+                    (c[:, 2] * w2)[:, None],
+                    bottom.x,
+                    components=(int(Dof.RX),),
+                )
+            )
         return parts

@@ -1,0 +1,146 @@
+"""The stack as a grillage (``[segments.stack] grillage = true``): a load on one rail bends and
+twists the track slab.
+
+One CRTS I track slab (2.4 m × 0.19 m, seed 003 Table 1) continuous over 30 m on a CA-mortar
+layer (2e9 N/m² over the slab's width) to a rigid base, two rails (a rail that carries nothing:
+almost no bending stiffness, stiff pads), 100 kN on the left rail at a seat mid-segment.
+Reference, written here: the slab is an infinite beam on two Winkler foundations, one for
+deflection and one for twist, which the load at the eccentricity ``e`` (the rail's y) splits
+into a centric force ``P`` and a torque ``T = −P e`` about x:
+
+- bending, ``EI w'''' + k w = −P δ(x)``: ``w = −P β/(2k) e^{−β|x|} (cos β|x| + sin β|x|)``,
+  ``β = (k / 4EI)^{1/4}`` (Hetényi 1946);
+- twist, ``−GJ θ'' + k_θ θ = T δ(x)`` with the mortar's ``k_θ = k b²/12`` (a layer of
+  ``k`` N/m² evenly under the width ``b`` turned by θ): ``θ = T/(2 √(GJ k_θ)) e^{−λ|x|}``,
+  ``λ = √(k_θ / GJ)``; the torsion constant from the exact series of a solid rectangle
+  (Timoshenko & Goodier, Theory of Elasticity, §109), not the mesh's approximation;
+- the rails' seats on rigid cross members: ``uz(x, y) = w + θ y``.
+
+What differs is the layers' springs lumped at the nodes (h = 0.025 m) with the twist linear
+along each element, ``O((λh)²/12)`` (λ = 3.6 /m: 0.27 % of the twist with h = 0.05 m, 0.07 %
+with 0.025 m), and Roark's approximation of J in the mesh (2e-5 here).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fetrack.case import Case
+from fetrack.elements.dofs import Dof
+from fetrack.errors import CaseError
+from fetrack.model import build_model
+from fetrack.model.loads import LoadSet
+from fetrack.run.static import solve_track_static
+
+WIDTH, THICK, YOUNG, NU = 2.4, 0.19, 3.5e10, 0.2
+MORTAR = 2.0e9  # N/m²
+LENGTH, LOAD_X, FORCE = 30.0, 15.25, 100e3  # m, m (a seat, 0.25 + 0.5 j), N
+
+
+def grillage_case(**stack: object) -> Case:
+    """The slab on its mortar layer under two rails, the load on the left rail."""
+    return Case.from_dict(
+        {
+            "name": "grillage",
+            "materials": [{"name": "slab", "E": YOUNG, "nu": NU, "rho": 2500.0}],
+            "rail": {
+                "section": {"E": 2.1e11, "A": 1e-4, "Iy": 1e-9, "Iz": 1e-9, "rho": 1e-3},
+                "element_length": 0.25,
+                "count": 2,
+            },
+            "railpads": {"k": 1e11},
+            "segments": [
+                {
+                    "name": "slab-track",
+                    "type": "layered",
+                    "x0": 0.0,
+                    "x1": LENGTH,
+                    "rail_seat_spacing": 0.5,
+                    "stack": {
+                        "element_length": 0.025,
+                        "grillage": True,
+                        "layers": [
+                            {
+                                "name": "slab",
+                                "width": WIDTH,
+                                "thickness": THICK,
+                                "material": "slab",
+                                "below": {"stiffness": MORTAR},
+                            }
+                        ],
+                        **stack,
+                    },
+                }
+            ],
+            "loads": [{"type": "point", "x": LOAD_X, "force": -FORCE, "rail": "left"}],
+        }
+    )
+
+
+def _rectangle_torsion(a: float, b: float, terms: int = 50) -> float:
+    """St Venant torsion constant of an ``a × b`` rectangle (a ≥ b), the exact series, m⁴."""
+    n = np.arange(1, 2 * terms, 2)
+    tail = np.sum(np.tanh(n * np.pi * a / (2 * b)) / n**5)
+    return a * b**3 / 3 * (1 - 192 / np.pi**5 * b / a * tail)
+
+
+def _reference(x: np.ndarray, e: float) -> tuple[np.ndarray, np.ndarray]:
+    """``w(x)`` (m, up) and ``θ(x)`` (rad about x) of the slab axis (module docstring)."""
+    ei = YOUNG * WIDTH * THICK**3 / 12
+    gj = YOUNG / (2 * (1 + NU)) * _rectangle_torsion(WIDTH, THICK)
+    k_theta = MORTAR * WIDTH**2 / 12
+    beta = (MORTAR / (4 * ei)) ** 0.25
+    lam = np.sqrt(k_theta / gj)
+    r = np.abs(x)
+    w = -FORCE * beta / (2 * MORTAR) * np.exp(-beta * r) * (np.cos(beta * r) + np.sin(beta * r))
+    theta = -FORCE * e / (2 * np.sqrt(gj * k_theta)) * np.exp(-lam * r)
+    return w, theta
+
+
+def test_eccentric_load_twists_the_slab(verification):
+    """Slab deflection and twist within 3 m of the load, and both rails' seats under it,
+    ≤ 0.5 % of the loaded seat's displacement."""
+    model = build_model(grillage_case())
+    u = solve_track_static(model, LoadSet(model).static_vector())
+    (group,) = [g for g in model.mesh.beams if g.name == "stack:slab-track:slab"]
+    nodes = np.unique(group.connectivity)
+    nodes = nodes[np.argsort(model.mesh.nodes[nodes, 0])]
+    x = model.mesh.nodes[nodes, 0] - LOAD_X
+    near = np.abs(x) <= 3.0
+    e = model.rail("left").y
+    w, theta = _reference(x[near], e)
+    got_w = u[model.node_dof(nodes[near], Dof.UZ)]
+    got_theta = u[model.node_dof(nodes[near], Dof.RX)]
+    seat = float(w[np.argmin(np.abs(x[near]))] + theta[np.argmin(np.abs(x[near]))] * e)
+    errors = {
+        "deflection": float(np.max(np.abs(got_w - w))) / abs(seat),
+        "twist × e": float(np.max(np.abs(got_theta - theta))) * abs(e) / abs(seat),
+    }
+    (arms,) = [g for g in model.mesh.beams if g.name == "stack:slab-track:arms"]
+    ends = np.unique(arms.connectivity[:, 1])
+    at = ends[np.abs(model.mesh.nodes[ends, 0] - LOAD_X) < 1e-9]
+    for node in at:
+        y = model.mesh.nodes[node, 1]
+        ref = w[np.argmin(np.abs(x[near]))] + theta[np.argmin(np.abs(x[near]))] * y
+        errors[f"seat y = {y:+.4f}"] = abs(u[model.node_dof(node, Dof.UZ)] - ref) / abs(seat)
+    # the twist is no detail: the loaded rail's seat goes down ~3x the slab axis
+    assert abs(seat) > 2.0 * abs(w[np.argmin(np.abs(x[near]))])
+    assert len(at) == 2
+    error = max(errors.values())
+    assert error < 0.005, errors
+    verification.record(
+        component="layered track as a grillage (two rails, slab torsion)",
+        reference="infinite beam on Winkler foundations in bending and twist (Hetényi; "
+        "St Venant torsion, exact series), an eccentric point load",
+        quantity="slab deflection and twist within 3 m, both seats under the load, "
+        "error / loaded seat",
+        measured_error=error,
+        tolerance=0.005,
+    )
+
+
+def test_grillage_needs_the_3d_plane():
+    case = grillage_case().with_values({"analysis.plane": "vertical"})
+    with pytest.raises(CaseError, match=r"stack.grillage = true needs analysis.plane = '3d'"):
+        build_model(case)
