@@ -16,6 +16,13 @@ into a centric force ``P`` and a torque ``T = −P e`` about x:
   (Timoshenko & Goodier, Theory of Elasticity, §109), not the mesh's approximation;
 - the rails' seats on rigid cross members: ``uz(x, y) = w + θ y``.
 
+A second case, the slab on its mortar on the concrete base (2.88 m × 0.25 m) on an elastic bed
+(1e8 N/m³), checks the twist through two layers: ``−GJ₁ θ₁'' + k_θ1 (θ₁ − θ₂) = T δ``,
+``−GJ₂ θ₂'' − k_θ1 (θ₁ − θ₂) + k_θ2 θ₂ = 0`` with ``k_θ1 = k_m b₁²/12`` (the mortar under the
+slab's width) and ``k_θ2 = K b₂³/12`` (the bed under the base's), solved in the eigenvectors of
+``G^{-1/2} K G^{-1/2}`` (each a single exponential kernel); the bending is the exact two-beam
+solution of :func:`fetrack.analytical.layered_beams.two_beams_on_winkler`.
+
 What differs is the layers' springs lumped at the nodes (h = 0.025 m) with the twist linear
 along each element, ``O((λh)²/12)`` (λ = 3.6 /m: 0.27 % of the twist with h = 0.05 m, 0.07 %
 with 0.025 m), and Roark's approximation of J in the mesh (2e-5 here).
@@ -26,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from fetrack.analytical.layered_beams import two_beams_on_winkler
 from fetrack.case import Case
 from fetrack.elements.dofs import Dof
 from fetrack.errors import CaseError
@@ -38,12 +46,30 @@ MORTAR = 2.0e9  # N/m²
 LENGTH, LOAD_X, FORCE = 30.0, 15.25, 100e3  # m, m (a seat, 0.25 + 0.5 j), N
 
 
-def grillage_case(**stack: object) -> Case:
-    """The slab on its mortar layer under two rails, the load on the left rail."""
+BASE_W, BASE_T, BASE_E, BED = 2.88, 0.25, 3.0e10, 1.0e8  # m, m, Pa, N/m³
+
+SLAB_LAYER = {
+    "name": "slab",
+    "width": WIDTH,
+    "thickness": THICK,
+    "material": "slab",
+    "below": {"stiffness": MORTAR},
+}
+BASE_LAYER = {"name": "base", "width": BASE_W, "thickness": BASE_T, "material": "base"}
+
+
+def grillage_case(two_layers: bool = False) -> Case:
+    """The slab on its mortar layer under two rails (on the base on a bed with
+    ``two_layers``), the load on the left rail."""
+    layers = [SLAB_LAYER, BASE_LAYER] if two_layers else [SLAB_LAYER]
+    bed = {"support": {"modulus": BED}} if two_layers else {}
     return Case.from_dict(
         {
             "name": "grillage",
-            "materials": [{"name": "slab", "E": YOUNG, "nu": NU, "rho": 2500.0}],
+            "materials": [
+                {"name": "slab", "E": YOUNG, "nu": NU, "rho": 2500.0},
+                {"name": "base", "E": BASE_E, "nu": NU, "rho": 2500.0},
+            ],
             "rail": {
                 "section": {"E": 2.1e11, "A": 1e-4, "Iy": 1e-9, "Iz": 1e-9, "rho": 1e-3},
                 "element_length": 0.25,
@@ -57,20 +83,8 @@ def grillage_case(**stack: object) -> Case:
                     "x0": 0.0,
                     "x1": LENGTH,
                     "rail_seat_spacing": 0.5,
-                    "stack": {
-                        "element_length": 0.025,
-                        "grillage": True,
-                        "layers": [
-                            {
-                                "name": "slab",
-                                "width": WIDTH,
-                                "thickness": THICK,
-                                "material": "slab",
-                                "below": {"stiffness": MORTAR},
-                            }
-                        ],
-                        **stack,
-                    },
+                    "stack": {"element_length": 0.025, "grillage": True, "layers": layers},
+                    **bed,
                 }
             ],
             "loads": [{"type": "point", "x": LOAD_X, "force": -FORCE, "rail": "left"}],
@@ -98,14 +112,36 @@ def _reference(x: np.ndarray, e: float) -> tuple[np.ndarray, np.ndarray]:
     return w, theta
 
 
+def _layer_nodes(model, name: str) -> np.ndarray:  # type: ignore[no-untyped-def]
+    (group,) = [g for g in model.mesh.beams if g.name == f"stack:slab-track:{name}"]
+    nodes = np.unique(group.connectivity)
+    return nodes[np.argsort(model.mesh.nodes[nodes, 0])]
+
+
+def _two_layer_twist(x: np.ndarray, e: float) -> tuple[np.ndarray, np.ndarray]:
+    """``θ₁(x)``, ``θ₂(x)`` (rad) of slab and base under the torque ``−P e`` (docstring)."""
+    gj = np.array(
+        [
+            YOUNG / (2 * (1 + NU)) * _rectangle_torsion(WIDTH, THICK),
+            BASE_E / (2 * (1 + NU)) * _rectangle_torsion(BASE_W, BASE_T),
+        ]
+    )
+    k1, k2 = MORTAR * WIDTH**2 / 12, BED * BASE_W**3 / 12
+    k = np.array([[k1, -k1], [-k1, k1 + k2]])
+    root = np.diag(1 / np.sqrt(gj))
+    lam, q = np.linalg.eigh(root @ k @ root)
+    c = q.T @ root @ np.array([-FORCE * e, 0.0])
+    phi = c[:, None] / (2 * np.sqrt(lam[:, None])) * np.exp(-np.sqrt(lam[:, None]) * np.abs(x))
+    theta = root @ q @ phi
+    return theta[0], theta[1]
+
+
 def test_eccentric_load_twists_the_slab(verification):
     """Slab deflection and twist within 3 m of the load, and both rails' seats under it,
     ≤ 0.5 % of the loaded seat's displacement."""
     model = build_model(grillage_case())
     u = solve_track_static(model, LoadSet(model).static_vector())
-    (group,) = [g for g in model.mesh.beams if g.name == "stack:slab-track:slab"]
-    nodes = np.unique(group.connectivity)
-    nodes = nodes[np.argsort(model.mesh.nodes[nodes, 0])]
+    nodes = _layer_nodes(model, "slab")
     x = model.mesh.nodes[nodes, 0] - LOAD_X
     near = np.abs(x) <= 3.0
     e = model.rail("left").y
@@ -140,7 +176,57 @@ def test_eccentric_load_twists_the_slab(verification):
     )
 
 
+def test_eccentric_load_through_two_layers(verification):
+    """Slab and base deflection and twist within 3 m of the load (slab on mortar on base on
+    an elastic bed), ≤ 0.5 % of the loaded seat's displacement."""
+    model = build_model(grillage_case(two_layers=True))
+    u = solve_track_static(model, LoadSet(model).static_vector())
+    e = model.rail("left").y
+    ei = [YOUNG * WIDTH * THICK**3 / 12, BASE_E * BASE_W * BASE_T**3 / 12]
+    results = {}
+    for name in ("slab", "base"):
+        nodes = _layer_nodes(model, name)
+        x = model.mesh.nodes[nodes, 0] - LOAD_X
+        near = np.abs(x) <= 3.0
+        w = two_beams_on_winkler(x[near], FORCE, ei[0], ei[1], MORTAR, BED * BASE_W)
+        theta = _two_layer_twist(x[near], e)
+        i = 0 if name == "slab" else 1
+        results[name] = (
+            u[model.node_dof(nodes[near], Dof.UZ)],
+            u[model.node_dof(nodes[near], Dof.RX)],
+            -w[i],
+            theta[i],
+            int(np.argmin(np.abs(x[near]))),
+        )
+    _, _, w_slab, t_slab, i0 = results["slab"]
+    seat = abs(w_slab[i0] + t_slab[i0] * e)
+    error = max(
+        max(float(np.max(np.abs(gw - rw))), float(np.max(np.abs(gt - rt))) * abs(e)) / seat
+        for gw, gt, rw, rt, _ in results.values()
+    )
+    # the base twists too (its share is what the second layer adds)
+    assert abs(results["base"][3][results["base"][4]]) > 0.1 * abs(t_slab[i0])
+    assert error < 0.005
+    verification.record(
+        component="layered track as a grillage (two rails, slab torsion)",
+        reference="two infinite beams on Winkler layers in bending (Hetényi) and twist "
+        "(coupled St Venant torsion, modal closed form), an eccentric point load",
+        quantity="slab and base deflection and twist within 3 m, error / loaded seat",
+        measured_error=error,
+        tolerance=0.005,
+    )
+
+
 def test_grillage_needs_the_3d_plane():
     case = grillage_case().with_values({"analysis.plane": "vertical"})
     with pytest.raises(CaseError, match=r"stack.grillage = true needs analysis.plane = '3d'"):
+        build_model(case)
+
+
+def test_grillage_on_a_bridge_is_not_implemented():
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples/seed003_bridge.toml"
+    case = Case.from_toml(example).with_values({"segments[bridge].stack.grillage": True})
+    with pytest.raises(NotImplementedError, match=r"grillage stack .* on a bridge"):
         build_model(case)
