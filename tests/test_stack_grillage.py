@@ -223,10 +223,116 @@ def test_grillage_needs_the_3d_plane():
         build_model(case)
 
 
-def test_grillage_on_a_bridge_is_not_implemented():
+GIRDER_L, GIRDER_J, GIRDER_E = 32.6, 20.0, 3.55e10  # m, m⁴ (assumed for the test), Pa
+BEARING_K, BEARING_S = 7.5e8, 4.5  # N/m per bearing (two per end), m across the deck
+BRIDGE_LOAD_X = 10.25  # m, a seat (0.25 + 0.5 j)
+
+
+def bridge_case() -> Case:
+    """One girder under the slab (continuous over it) and two rails, the load on the left
+    rail; rigid supports, bearings at the girder's ends on two lines across the deck."""
+    slab = {**SLAB_LAYER, "below": {"stiffness": 1e13}}  # the deck contact: stiff
+    return Case.from_dict(
+        {
+            "name": "grillage-bridge",
+            "materials": [
+                {"name": "slab", "E": YOUNG, "nu": NU, "rho": 2500.0},
+                {"name": "girder", "E": GIRDER_E, "nu": NU, "rho": 2500.0},
+            ],
+            "rail": {
+                "section": {"E": 2.1e11, "A": 1e-4, "Iy": 1e-9, "Iz": 1e-9, "rho": 1e-3},
+                "element_length": 0.25,
+                "count": 2,
+                "ends": "free",
+            },
+            "railpads": {"k": 1e11},
+            "segments": [
+                {
+                    "name": "bridge",
+                    "type": "layered",
+                    "x0": 0.0,
+                    "x1": GIRDER_L + 0.1,
+                    "rail_seat_spacing": 0.5,
+                    "stack": {"element_length": 0.25, "grillage": True, "layers": [slab]},
+                    "bridge": {
+                        "gap": 0.1,
+                        "girder": {
+                            "length": GIRDER_L,
+                            "area": 8.83,
+                            "second_moment": 10.0,
+                            "torsion_constant": GIRDER_J,
+                            "material": "girder",
+                        },
+                        "bearings": {
+                            "stiffness": BEARING_K,
+                            "count": 2,
+                            "lateral_spacing": BEARING_S,
+                        },
+                    },
+                }
+            ],
+            "loads": [{"type": "point", "x": BRIDGE_LOAD_X, "force": -FORCE, "rail": "left"}],
+        }
+    )
+
+
+def test_eccentric_load_twists_the_girder(verification):
+    """The girder's twist along its length against a torsion bar on two end springs (the
+    bearing pairs, ``2 k (s/2)²`` each) under the torque ``−P e`` at the load; the slab,
+    stiffly bonded, twists with it and adds its ``GJ`` (0.1 %). Written here: the torque
+    splits between the two ends as their stiffnesses ``1/(1/k_r + l/GJ)``, the twist is
+    linear between the load and each end. ≤ 0.5 % of the twist at the load."""
+    model = build_model(bridge_case())
+    u = solve_track_static(model, LoadSet(model).static_vector())
+    (group,) = [g for g in model.mesh.beams if g.name == "girder:bridge"]
+    nodes = np.unique(group.connectivity)
+    nodes = nodes[np.argsort(model.mesh.nodes[nodes, 0])]
+    start = 0.05
+    x = model.mesh.nodes[nodes, 0] - start
+    e = model.rail("left").y
+    gj = GIRDER_E / (2 * (1 + NU)) * GIRDER_J + YOUNG / (2 * (1 + NU)) * _rectangle_torsion(
+        WIDTH, THICK
+    )
+    k_r = 2 * BEARING_K * (BEARING_S / 2) ** 2
+    a = BRIDGE_LOAD_X - start
+    k_left = 1 / (1 / k_r + a / gj)
+    k_right = 1 / (1 / k_r + (GIRDER_L - a) / gj)
+    theta_a = -FORCE * e / (k_left + k_right)
+    theta_0 = k_left * theta_a / k_r
+    theta_1 = k_right * theta_a / k_r
+    ref = np.where(
+        x <= a,
+        theta_0 + (theta_a - theta_0) * x / a,
+        theta_a + (theta_1 - theta_a) * (x - a) / (GIRDER_L - a),
+    )
+    got = u[model.node_dof(nodes, Dof.RX)]
+    error = float(np.max(np.abs(got - ref)) / abs(theta_a))
+    # both the bearings and the girder's own twist matter here
+    assert 0.2 < abs(theta_0 / theta_a) < 0.9
+    assert error < 0.005
+    verification.record(
+        component="layered track as a grillage (two rails, slab torsion)",
+        reference="torsion bar on two end springs (the bearing pairs) under the load's "
+        "torque, closed form",
+        quantity="girder twist along the girder under a load on one rail, error / twist at "
+        "the load",
+        measured_error=error,
+        tolerance=0.005,
+    )
+
+
+def test_grillage_on_a_bridge_needs_the_girder_torsion(tmp_path):
     from pathlib import Path
 
+    import tomli_w
+
+    from fetrack import cli
+
     example = Path(__file__).resolve().parents[1] / "examples/seed003_bridge.toml"
-    case = Case.from_toml(example).with_values({"segments[bridge].stack.grillage": True})
-    with pytest.raises(NotImplementedError, match=r"grillage stack .* on a bridge"):
-        build_model(case)
+    data = Case.from_toml(example).to_dict()
+    data["segments"][0]["stack"]["grillage"] = True
+    with pytest.raises(CaseError, match=r"bridge.girder.torsion_constant .* is required"):
+        Case.from_dict(data)
+    path = tmp_path / "case.toml"
+    path.write_text(tomli_w.dumps(data), encoding="utf-8")
+    assert cli.main(["check", str(path)]) == 2

@@ -51,6 +51,8 @@ class Girder(CaseModel):
     ``length``), m; ``area`` m², ``second_moment`` m⁴ (vertical bending), ``mass_per_length``
     kg/m (default ``area × density``: the girder alone, add the deck's permanent equipment here),
     ``material`` gives Young's modulus, the density and (its ``damping``) the Rayleigh damping.
+    ``torsion_constant`` (m⁴, St Venant) is needed under a grillage stack
+    (``stack.grillage``), where the girder twists.
     """
 
     length: PositiveFloat
@@ -59,6 +61,7 @@ class Girder(CaseModel):
     second_moment: PositiveFloat
     mass_per_length: PositiveFloat | None = None
     material: str
+    torsion_constant: PositiveFloat | None = None
 
     @property
     def bearing_span(self) -> float:
@@ -72,12 +75,16 @@ class Bearing(CaseModel):
     ``stiffness`` N/m and ``damping`` N s/m are vertical, per bearing; ``count`` bearings per
     girder end act in parallel. ``horizontal_stiffness`` (N/m per bearing, default
     ``stiffness``; assumed: the seed's model is vertical) holds the girder along x and y.
+    ``lateral_spacing`` (m, needed under a grillage stack): the distance across the deck between
+    the two lines of bearings of a girder end (the ``count`` bearings split evenly between
+    them), so that they hold the girder's twist with ``count k (s/2)²`` per end.
     """
 
     stiffness: PositiveFloat
     damping: NonNegativeFloat = 0.0
     horizontal_stiffness: PositiveFloat | None = None
     count: Annotated[int, Field(ge=1, le=8)] = 1
+    lateral_spacing: PositiveFloat | None = None
 
 
 class Pier(CaseModel):
@@ -212,7 +219,8 @@ def check_bridge(bridge: Bridge, stack: LayeredTrack, x0: float, x1: float) -> N
     ValueError
         Naming the field: girders that do not fill the segment, a span longer than the girder,
         a settlement of a support that does not exist or given twice, a stack layer longer
-        than the girder.
+        than the girder; under a grillage stack a girder without ``torsion_constant``, bearings
+        without ``lateral_spacing`` or pier springs.
     """
     spans = girder_spans(bridge, x0, x1)
     g = bridge.girder
@@ -232,3 +240,20 @@ def check_bridge(bridge: Bridge, stack: LayeredTrack, x0: float, x1: float) -> N
             raise ValueError(f"bridge.settlements[{i}].pier = {s.pier} is given twice")
         seen.add(s.pier)
     check_layers(stack, g.length, "the girder (bridge.girder.length)")
+    if stack.grillage:
+        if g.torsion_constant is None:
+            raise ValueError(
+                "bridge.girder.torsion_constant (m⁴, > 0) is required under a grillage stack "
+                "(stack.grillage = true): the girder twists"
+            )
+        if bridge.bearings.lateral_spacing is None:
+            raise ValueError(
+                "bridge.bearings.lateral_spacing (m, > 0) is required under a grillage stack "
+                "(stack.grillage = true): the bearings across the deck hold the girder's twist"
+            )
+        if bridge.piers.stiffness is not None:
+            raise ValueError(
+                f"bridge.piers.stiffness = {bridge.piers.stiffness} N/m: a grillage stack "
+                "(stack.grillage = true) needs rigid supports (leave piers.stiffness out): the "
+                "piers' resistance to the twist is not modelled"
+            )

@@ -23,6 +23,12 @@ The support component of ``layered`` segments with a ``[segments.bridge]`` table
   this force for ``d(0)`` and, for the dynamic run, the springs' :class:`BaseMotionGroup`
   (their stiffness, damping and ``d(t)``).
 
+Under a grillage stack (``stack.grillage``, :mod:`fetrack.mesh.grillage`) the girder twists
+(``share × girder.torsion_constant``; its rotational mass ρ (I + I), the lateral second moment
+taken as the vertical one), the deck layer resists the twist over the bottom layer's width, and
+the bearings of each end, on two lines ``bearings.lateral_spacing`` apart, hold it with
+``k (s/2)²`` each (rigid supports only: the case refuses pier springs).
+
 None of it is a *bed*: on a 3D substructure the piers would need foundations in the soil,
 which are not modelled (``NotImplementedError``).
 """
@@ -34,6 +40,7 @@ from numpy.typing import NDArray
 
 from fetrack.case import Bridge, Segment
 from fetrack.case.bridge import girder_spans
+from fetrack.elements.dofs import Dof
 from fetrack.errors import CaseError
 from fetrack.materials import GRAVITY, RAIL_SECTIONS
 from fetrack.mesh.parts import (
@@ -137,12 +144,6 @@ class StackOnBridge:
                 "soil) is not implemented; model the approaches on the substructure and the "
                 "bridge's piers as springs in a case without it"
             )
-        if seg.stack.grillage:
-            raise NotImplementedError(
-                f"segment '{seg.name}': a grillage stack (stack.grillage = true) on a bridge is "
-                "not implemented (the girder and its bearings would have to resist the twist: "
-                "no girder torsion or bearing pairs across the deck yet); use grillage = false"
-            )
         if any(s.nonzero for s in bridge.settlements) and not case.analysis.gravity:
             raise CaseError(
                 f"segments '{seg.name}'.bridge.settlements need analysis.gravity = true: the "
@@ -170,7 +171,7 @@ class StackOnBridge:
             area=share * g.area,
             second_moment_vertical=share * g.second_moment,
             second_moment_lateral=share * g.second_moment,  # assumed: a vertical model
-            torsion_constant=0.0,
+            torsion_constant=share * (g.torsion_constant or 0.0),
             density=mass / g.area,
         )
         rayleigh = mat.damping.coefficients() if mat.damping else (0.0, 0.0)
@@ -203,7 +204,8 @@ class StackOnBridge:
             for j in range(2):
                 ends[i, j] = girder[int(np.argmin(np.abs(xs - bearings[i, j])))]
         parts.beams.append(beam_group(f"girder:{seg.name}", np.concatenate(conn), sec, rayleigh))
-        parts.springs.append(joint_springs(f"deck:{seg.name}", bottom_layer.below, deck))
+        rocking = bottom_layer.width if seg.stack.grillage else None
+        parts.springs.append(joint_springs(f"deck:{seg.name}", bottom_layer.below, deck, rocking))
         self._supports(layout, nodes, bridge, spans, bearings, ends, parts)
         parts.loads.extend(camber)
         return parts
@@ -263,14 +265,24 @@ class StackOnBridge:
             loads = NodalLoadGroup(f"settlement:{seg.name}", tops, -kp * settle)
             grounded = [(tops[i : i + 1], kp, cp) for i in range(n + 1)]
         m = girder_nodes.size
+        k_cols = [np.full(m, kh), np.full(m, kh), np.full(m, kv)]
+        c_cols = [np.zeros(m), np.zeros(m), np.full(m, cv)]
+        components = [int(Dof.UX), int(Dof.UY), int(Dof.UZ)]
+        if b.lateral_spacing is not None and seg.stack is not None and seg.stack.grillage:
+            # the bearings on two lines at ±s/2 hold the girder's twist (case: rigid supports)
+            arm2 = (0.5 * b.lateral_spacing) ** 2
+            k_cols.append(np.full(m, kv * arm2))
+            c_cols.append(np.full(m, cv * arm2))
+            components.append(int(Dof.RX))
         parts.springs.append(
             SpringGroup(
                 f"bearings:{seg.name}",
                 girder_nodes,
                 base,
-                np.column_stack([np.full(m, kh), np.full(m, kh), np.full(m, kv)]),
-                np.column_stack([np.zeros(m), np.zeros(m), np.full(m, cv)]),
+                np.column_stack(k_cols),
+                np.column_stack(c_cols),
                 bearing_x,
+                components=tuple(components),
             )
         )
         if np.any(settle != 0.0):

@@ -20,7 +20,7 @@ or, without it, on the segment's elastic bed (``segments[i].support``, N/m³ ove
 width); either is the component's *bed*, which the interface replaces on a 3D substructure.
 
 With ``grillage`` the layers twist and the rails bear on cross members of the top layer
-(:mod:`fetrack.mesh.grillage`); only off a bridge and off a substructure for now.
+(:mod:`fetrack.mesh.grillage`); not on a substructure for now.
 """
 
 from __future__ import annotations
