@@ -71,6 +71,19 @@ MISTAKES = {
         {("bridge", "settlements", 0, "history"): [[0.0, 0.0], [1.0, 0.01]]},
         r"segments\[0\].bridge.settlements\[0\].*give value .* or history .* exactly one",
     ),
+    "grillage without the bearings' lateral spacing": (
+        {("stack", "grillage"): True, ("bridge", "girder", "torsion_constant"): 20.0},
+        r"bridge.bearings.lateral_spacing \(m, > 0\) is required under a grillage stack",
+    ),
+    "grillage on pier springs": (
+        {
+            ("stack", "grillage"): True,
+            ("bridge", "girder", "torsion_constant"): 20.0,
+            ("bridge", "bearings", "lateral_spacing"): 4.5,
+            ("bridge", "piers"): {"stiffness": 1e10},
+        },
+        r"bridge.piers.stiffness = 10000000000.0 N/m: a grillage stack .* needs rigid supports",
+    ),
     "unknown girder material": (
         {("bridge", "girder", "material"): "unobtainium"},
         r"segments\[0\].bridge.girder.material = 'unobtainium' is not defined",
