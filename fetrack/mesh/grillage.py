@@ -25,8 +25,9 @@ __all__ = ["ARM_FACTOR", "rail_arms", "rocking_stiffness", "torsion_constant"]
 
 ARM_FACTOR = 1.0e4
 """The cross members' second moments and torsion constant as a multiple of the top layer's
-vertical second moment: rigid against the pads (with the example's slab 2.4e11 N m² over
-0.75 m, a tip compliance ~1e-4 of a pad's) yet far from the solver's conditioning limit."""
+vertical second moment (with its Young's modulus): rigid against the pads (seed 003's slab,
+1.2 m × 0.19 m: EI = 2.4e11 N m², over 0.72 m a tip compliance 3e-5 of a 6e7 N/m pad's) yet
+far from the solver's conditioning limit. A top layer of negligible stiffness makes soft arms."""
 
 
 def torsion_constant(width: float, thickness: float) -> float:
