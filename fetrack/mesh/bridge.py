@@ -19,7 +19,15 @@ The support component of ``layered`` segments with a ``[segments.bridge]`` table
 - a support's settlement ``d`` as the permanent force ``−K d`` of the springs whose base it
   lowers (the bearings on a rigid support, the pier spring otherwise; seed 003 eq. 11) —
   :class:`~fetrack.mesh.parts.NodalLoadGroup`, added to the self-weight so that the static
-  state and the dynamic run carry the same settled supports.
+  state and the dynamic run carry the same settled supports; a settlement ``history`` gives
+  this force for ``d(0)`` and, for the dynamic run, the springs' :class:`BaseMotionGroup`
+  (their stiffness, damping and ``d(t)``).
+
+Under a grillage stack (``stack.grillage``, :mod:`fetrack.mesh.grillage`) the girder twists
+(``share × girder.torsion_constant``; its rotational mass ρ (I + I), the lateral second moment
+taken as the vertical one), the deck layer resists the twist over the bottom layer's width, and
+the bearings of each end, on two lines ``bearings.lateral_spacing`` apart, hold it with
+``k (s/2)²`` each (rigid supports only: the case refuses pier springs).
 
 None of it is a *bed*: on a case with a 3D ``[substructure]`` the soil lies under the other
 segments only (the approaches, :func:`fetrack.model.track_on_soil.soil_segments`) and the
@@ -34,11 +42,13 @@ from numpy.typing import NDArray
 
 from fetrack.case import Bridge, Segment
 from fetrack.case.bridge import girder_spans
+from fetrack.elements.dofs import Dof
 from fetrack.errors import CaseError
 from fetrack.materials import GRAVITY, RAIL_SECTIONS
 from fetrack.mesh.parts import (
     SLEEPER_Z,
     TOL,
+    BaseMotionGroup,
     MassGroup,
     NodalLoadGroup,
     NodeBuilder,
@@ -137,7 +147,7 @@ class StackOnBridge:
                 "substructure, under the bridge too); use generated layers, which follow the "
                 "segments that are not bridges"
             )
-        if any(s.value != 0.0 for s in bridge.settlements) and not case.analysis.gravity:
+        if any(s.nonzero for s in bridge.settlements) and not case.analysis.gravity:
             raise CaseError(
                 f"segments '{seg.name}'.bridge.settlements need analysis.gravity = true: the "
                 "settled supports are part of the self-weight state (seed 003 eq. 11)"
@@ -164,7 +174,7 @@ class StackOnBridge:
             area=share * g.area,
             second_moment_vertical=share * g.second_moment,
             second_moment_lateral=share * g.second_moment,  # assumed: a vertical model
-            torsion_constant=0.0,
+            torsion_constant=share * (g.torsion_constant or 0.0),
             density=mass / g.area,
         )
         rayleigh = mat.damping.coefficients() if mat.damping else (0.0, 0.0)
@@ -197,7 +207,8 @@ class StackOnBridge:
             for j in range(2):
                 ends[i, j] = girder[int(np.argmin(np.abs(xs - bearings[i, j])))]
         parts.beams.append(beam_group(f"girder:{seg.name}", np.concatenate(conn), sec, rayleigh))
-        parts.springs.append(joint_springs(f"deck:{seg.name}", bottom_layer.below, deck))
+        rocking = bottom_layer.width if seg.stack.grillage else None
+        parts.springs.append(joint_springs(f"deck:{seg.name}", bottom_layer.below, deck, rocking))
         self._supports(layout, nodes, bridge, spans, bearings, ends, parts)
         parts.loads.extend(camber)
         return parts
@@ -212,12 +223,12 @@ class StackOnBridge:
         ends: NDArray[np.int64],
         parts: SupportParts,
     ) -> None:
-        """The bearings, the supports and the settlement forces."""
+        """The bearings, the supports, the settlement forces and the settling bases."""
         seg = layout.segment
         n = len(spans)
         settle = np.zeros(n + 1)
         for s in bridge.settlements:
-            settle[s.pier] = s.value
+            settle[s.pier] = s.initial
         b = bridge.bearings
         per_end = bridge.share * b.count
         kv, cv = per_end * b.stiffness, per_end * b.damping
@@ -227,9 +238,12 @@ class StackOnBridge:
         support_of = np.concatenate([np.arange(n), np.arange(1, n + 1)])
         bearing_x = np.concatenate([bearings[:, 0], bearings[:, 1]])
         pier = bridge.piers
+        # per support: the nodes on springs to the ground whose base it lowers, their k and c
+        grounded: list[tuple[NDArray[np.int64], float, float]] = []
         if pier.stiffness is None:
             base = np.full(girder_nodes.size, -1, dtype=np.int64)
             loads = NodalLoadGroup(f"settlement:{seg.name}", girder_nodes, -kv * settle[support_of])
+            grounded = [(girder_nodes[support_of == i], kv, cv) for i in range(n + 1)]
         else:
             x_sup = support_positions(seg, spans)
             z = np.full(n + 1, SLEEPER_Z * (len(seg.stack.layers if seg.stack else ()) + 2))
@@ -252,16 +266,41 @@ class StackOnBridge:
                     MassGroup(f"piers:{seg.name}", tops, np.full(n + 1, bridge.share * pier.mass))
                 )
             loads = NodalLoadGroup(f"settlement:{seg.name}", tops, -kp * settle)
+            grounded = [(tops[i : i + 1], kp, cp) for i in range(n + 1)]
         m = girder_nodes.size
+        k_cols = [np.full(m, kh), np.full(m, kh), np.full(m, kv)]
+        c_cols = [np.zeros(m), np.zeros(m), np.full(m, cv)]
+        components = [int(Dof.UX), int(Dof.UY), int(Dof.UZ)]
+        if b.lateral_spacing is not None and seg.stack is not None and seg.stack.grillage:
+            # the bearings on two lines at ±s/2 hold the girder's twist (case: rigid supports)
+            arm2 = (0.5 * b.lateral_spacing) ** 2
+            k_cols.append(np.full(m, kv * arm2))
+            c_cols.append(np.full(m, cv * arm2))
+            components.append(int(Dof.RX))
         parts.springs.append(
             SpringGroup(
                 f"bearings:{seg.name}",
                 girder_nodes,
                 base,
-                np.column_stack([np.full(m, kh), np.full(m, kh), np.full(m, kv)]),
-                np.column_stack([np.zeros(m), np.zeros(m), np.full(m, cv)]),
+                np.column_stack(k_cols),
+                np.column_stack(c_cols),
                 bearing_x,
+                components=tuple(components),
             )
         )
         if np.any(settle != 0.0):
             parts.loads.append(loads)
+        for s in bridge.settlements:
+            if s.moves:
+                assert s.history is not None  # PierSettlement.moves
+                at, k, c = grounded[s.pier]
+                parts.base_motions.append(
+                    BaseMotionGroup(
+                        f"settlement:{seg.name}:{s.pier}",
+                        at,
+                        np.full(at.size, k),
+                        np.full(at.size, c),
+                        np.array([r[0] for r in s.history]),
+                        np.array([r[1] for r in s.history]),
+                    )
+                )
