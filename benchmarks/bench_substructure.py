@@ -47,6 +47,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 
@@ -81,6 +82,62 @@ WIDTH = 9.1
 ABSORBING = ["x_min", "x_max", "y_min", "y_max", "bottom"]
 
 TARGETS = {"assembly_s": 10.0, "zhai_step_ms": 15.0, "peak_memory_GB": 4.0}
+
+#: Elements of each array of the triad that measures main memory, not cache (3 × 256 MB: larger
+#: than the 480 MiB last-level cache this VM reports)
+DRAM_TRIAD_N = 2**25
+
+
+@numba.njit(parallel=True, cache=True, fastmath=False, boundscheck=False)
+def _triad_numba(a: np.ndarray, b: np.ndarray, c: np.ndarray, s: float) -> None:  # pragma: no cover
+    """STREAM triad ``a = b + s c``: 24 bytes per element (two reads, one write)."""
+    for i in numba.prange(a.shape[0]):
+        a[i] = b[i] + s * c[i]
+
+
+def _triad_numpy(a: np.ndarray, b: np.ndarray, c: np.ndarray, s: float) -> None:
+    """The same triad in numpy: two passes (``a = s c``, ``a += b``), so 40 bytes moved per
+    element, counted as STREAM counts it (24)."""
+    np.multiply(c, s, out=a)
+    np.add(a, b, out=a)
+
+
+def step_bytes(n_cells: int, n_dofs: int) -> dict[str, Any]:
+    """Bytes the kernel K·u and the fused Zhai step read and write, each array counted once per
+    pass that touches it (a lower bound of the traffic: gathered ``u``, ``v`` and the
+    scattered ``r`` are counted once although each node belongs to up to 8 cells).
+
+    ``m`` cells, ``n`` DOFs. Per cell: 8 int32 node indices, 1 int32 matrix index, 2 float64
+    weights (``s_e``, ``β s_e``); the ``t`` distinct element matrices (4.6 kB each) stay in cache.
+
+    * ``K u`` (``apply``, the benchmark's K·u): zero ``r`` (write n), then read the cells
+      (32 + 4 + 8 bytes per cell: one weight), read ``u``, read and write ``r``: ``44 m + 32 n``.
+    * Zhai step (fused, Rayleigh in the same product): ``apply_combined`` accumulating into the
+      zeroed work buffer: cells (52 bytes per cell), read ``u`` and ``v``, read and write ``r``
+      (``52 m + 32 n``); then the fused correction with the next predictor: reads force, ``r``,
+      the diagonal damping, ``v``, ``1/m``, ``u``, ``a_old`` and writes ``r`` (zeroed), ``a``,
+      ``u_next``, ``v_next`` (``88 n``): ``52 m + 120 n`` in all.
+    """
+    m, n = int(n_cells), int(n_dofs)
+    ku = 44 * m + 32 * n
+    step = 52 * m + 120 * n
+    return {
+        "Ku": ku,
+        "zhai_step": step,
+        "zhai_step_parts": {
+            "kernel_cells": 52 * m,
+            "kernel_vectors": 32 * n,
+            "correction_vectors": 88 * n,
+        },
+        "formula": {"Ku": "44 m + 32 n", "zhai_step": "52 m + 120 n"},
+    }
+
+
+def _triads(nbytes: int) -> tuple[tuple[np.ndarray, ...], float]:
+    """Three arrays of a triad that moves ``nbytes`` (STREAM count: 24 bytes per element)."""
+    k = max(1, nbytes // 24)
+    rng = np.random.default_rng(1)
+    return (np.empty(k), rng.random(k), rng.random(k)), 0.5
 
 
 def _rss_mb() -> float:
@@ -384,6 +441,53 @@ def _run_fetrack_subprocess(args: argparse.Namespace) -> dict[str, Any]:
     return res
 
 
+def _memory_floor(
+    args: argparse.Namespace,
+    timings: dict[str, Any],
+    traffic: dict[str, Any],
+    thread_counts: list[int],
+) -> dict[str, Any]:
+    """The triads' bandwidth and the kernel's and the step's time over the floor.
+
+    The floor of a pass is the fastest triad (numba, any thread count) over the same bytes,
+    timed in the same rounds as the pass (so the load of a shared machine affects both).
+    A triad over :data:`DRAM_TRIAD_N` elements per array (beyond the last-level cache) is timed
+    after the rounds, for the main-memory bandwidth.
+    """
+    med = {
+        k: t["median_ms"] for k, t in timings.items() if isinstance(t, dict) and "median_ms" in t
+    }
+    out: dict[str, Any] = {}
+    for label, key, nbytes in (
+        ("Ku", "Ku_bytes", traffic["Ku"]),
+        ("zhai_step", "step_bytes", traffic["zhai_step"]),
+    ):
+        bw = {}
+        for variant in ["numpy"] + [f"numba_{th}t" for th in thread_counts]:
+            t = med[f"triad_{key}_{variant}"]
+            bw[variant] = {"ms": t, "GB_per_s": nbytes / (t * 1e-3) / 1e9}
+        floor = min(med[f"triad_{key}_numba_{th}t"] for th in thread_counts)
+        prefix = "Ku_kernel" if label == "Ku" else "zhai_step_kernel"
+        out[label] = {
+            "bytes": nbytes,
+            "triads": bw,
+            "floor_ms": floor,
+            "kernel_over_floor": {f"{th}t": med[f"{prefix}_{th}t"] / floor for th in thread_counts},
+        }
+    k = 2**16 if args.quick else DRAM_TRIAD_N
+    a, b, c = np.empty(k), np.ones(k), np.ones(k)
+    dram = {}
+    for th in thread_counts:
+        kernels.set_num_threads(th)
+        r = _timeit(lambda: _triad_numba(a, b, c, 0.5), repeat=5, warmup=1)
+        dram[f"numba_{th}t"] = {
+            "ms": r["median_ms"],
+            "GB_per_s": 24 * k / (r["median_ms"] * 1e-3) / 1e9,
+        }
+    out["dram_triad"] = {"elements_per_array": k, "bytes": 24 * k, **dram}
+    return out
+
+
 def _bound(b: Any, t: float | None = None) -> dict[str, Any]:
     out = {
         "dt_max_s": b.dt_max,
@@ -424,6 +528,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "--no-subprocess",
         action="store_true",
         help="skip the separate fetrack-only memory measurement",
+    )
+    parser.add_argument(
+        "--no-power",
+        action="store_true",
+        help="skip the power iterations (Δt from the Gershgorin bound; for a loaded machine)",
     )
     parser.add_argument(
         "--fetrack-only",
@@ -537,11 +646,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "power_rayleigh_only": RayleighDamping(op, beta, diagonal=alpha * mass),
         "power_dashpots_only": RayleighDamping(op, 0.0, diagonal=diag - alpha * mass, extra=extra),
     }
+    if args.no_power:  # Gershgorin only: dt is smaller (conservative), the timings are not
+        variants = {}
     for key, damp in variants.items():
         t0 = time.perf_counter()
         b = stable_time_step(mass, op, damp, **power)  # type: ignore[arg-type]
         bounds[key] = _bound(b, time.perf_counter() - t0)
     out["stable_time_step"] = bounds
+    if args.no_power:
+        for key in ("power", "power_undamped", "power_rayleigh_only", "power_dashpots_only"):
+            bounds[key] = bounds["gershgorin"]
     dt_full, dt_und = bounds["power"]["dt_max_s"], bounds["power_undamped"]["dt_max_s"]
     dt_ray, dt_dash = (
         bounds["power_rayleigh_only"]["dt_max_s"],
@@ -579,6 +693,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             th,
             lambda: op.apply_combined(u, v, beta, buf),
         )
+    traffic = step_bytes(mesh.n_cells, n)
+    out["bytes_per_pass"] = traffic
+    (ta, tb, tc), ts = _triads(traffic["Ku"])
+    (sa, sb, sc), ss = _triads(traffic["zhai_step"])
+    ku_variants["triad_Ku_bytes_numpy"] = (1, lambda: _triad_numpy(ta, tb, tc, ts))
+    for th in thread_counts:
+        ku_variants[f"triad_Ku_bytes_numba_{th}t"] = (th, lambda: _triad_numba(ta, tb, tc, ts))
     with _OtherLoad() as load:
         timings.update(_interleaved(ku_variants, rounds=args.rounds, per_round=4))
     out["other_processes_cpu_during_Ku_timing"] = load.result
@@ -613,6 +734,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         return f
 
     step_variants = {k: (th, stepper(k, z)) for k, (th, z) in integrators.items()}
+    step_variants["triad_step_bytes_numpy"] = (1, lambda: _triad_numpy(sa, sb, sc, ss))
+    for th in thread_counts:
+        step_variants[f"triad_step_bytes_numba_{th}t"] = (
+            th,
+            lambda: _triad_numba(sa, sb, sc, ss),
+        )
     with _OtherLoad() as load:
         timings.update(_interleaved(step_variants, rounds=args.rounds, per_round=args.steps))
     out["other_processes_cpu_during_step_timing"] = load.result
@@ -624,6 +751,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         np.abs(states[f"zhai_step_kernel_{thread_counts[-1]}t"].u - ref_u).max()
         / np.abs(ref_u).max()
     )
+    out["memory_floor"] = _memory_floor(args, timings, traffic, thread_counts)
     kernels.set_num_threads(threads_before)
 
     # --- ratios and targets ----------------------------------------------------------------
@@ -742,6 +870,22 @@ def _print_table(out: dict[str, Any]) -> None:
         )
     for k, r in out["ratios"].items():
         rows.append((k, f"{r:.2f}x"))
+    fl = out["memory_floor"]
+    for label in ("Ku", "zhai_step"):
+        f = fl[label]
+        bws = ", ".join(f"{v}: {b['GB_per_s']:.1f} GB/s" for v, b in f["triads"].items())
+        over = ", ".join(f"{th} {r:.2f}x" for th, r in f["kernel_over_floor"].items())
+        rows.append((f"{label} bytes / triad", f"{f['bytes'] / 1e6:.1f} MB; {bws}"))
+        rows.append((f"{label} kernel / floor ({f['floor_ms']:.2f} ms)", over))
+    dram = fl["dram_triad"]
+    rows.append(
+        (
+            f"triad {dram['bytes'] / 1e6:.0f} MB (main memory)",
+            ", ".join(
+                f"{k}: {v['GB_per_s']:.1f} GB/s" for k, v in dram.items() if isinstance(v, dict)
+            ),
+        )
+    )
     for k, tg in out["targets"].items():
         rows.append((f"target {k}", f"{tg['value']} vs {tg['target']}: met={tg['met']}"))
     rows.append(

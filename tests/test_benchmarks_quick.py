@@ -42,6 +42,16 @@ SCRIPTS: dict[str, list[str]] = {
         "--json",
         "{tmp}/reference.json",
     ],
+    "bench_scale.py": [
+        "--resolution",
+        "quick",
+        "--steps",
+        "3",
+        "--warmup",
+        "1",
+        "--json",
+        "{tmp}/scale.json",
+    ],
     "bench_soil_mesh.py": ["--quick", "--out", "{tmp}/soil_mesh.json"],
     "bench_substructure.py": [
         "--quick",
@@ -107,6 +117,17 @@ def test_benchmark_script_runs_quick(script: str, tmp_path: Path):
         assert len(double) >= 3  # SuperLU's three orderings at least
         assert all(r["rel_residual"] < 1e-10 for r in double)
         assert all(r["rel_diff_vs_first"] < 1e-10 for r in double)
+    if script == "bench_scale.py":  # the quick reference model of benchmarks/RESULTS.md
+        rec = json.loads((tmp_path / "scale.json").read_text())
+        assert rec["dofs"] == {"total": 66136, "track": 8842, "solid": 57294, "hexahedra": 15626}
+        assert rec["steps"] == 3 and 0.0 < rec["peak_rss_GB"] < 4.0
+    if script == "bench_substructure.py":  # the floor counts 52 B per cell + 15 vectors a step
+        rec = json.loads((tmp_path / "sub.json").read_text())
+        m, n = rec["model"]["cells"], rec["model"]["dofs"]
+        floor = rec["memory_floor"]
+        assert floor["zhai_step"]["bytes"] == 52 * m + 15 * 8 * n
+        assert floor["Ku"]["bytes"] == 44 * m + 4 * 8 * n
+        assert all(r > 0.0 for r in floor["zhai_step"]["kernel_over_floor"].values())
     if script == "bench_moving_load.py":
         run = json.loads((tmp_path / "moving_load.json").read_text())["runs"][0]
         assert run["timing"]["stable_step_s"] > 0 and run["soil_stable_dt_s"] > run["dt_s"]
