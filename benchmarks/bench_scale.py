@@ -83,16 +83,20 @@ def _watchdog(max_rss_gb: float, min_free_gb: float, stop: threading.Event) -> N
             os._exit(3)
 
 
-def _case(resolution: str) -> Case:
+def _case(resolution: str, initial_state: str) -> Case:
     case = Case.from_toml(CASE)
     if resolution == "quick":
-        return quick_case(case)
-    if resolution == "full":
-        return case
-    data = case.to_dict()
-    data["substructure"]["f_max"] = float(resolution)
-    data["name"] = f"{case.name}-fmax{resolution}"
-    return Case.from_dict(data)
+        case = quick_case(case)
+    elif resolution != "full":
+        data = case.to_dict()
+        data["substructure"]["f_max"] = float(resolution)
+        data["name"] = f"{case.name}-fmax{resolution}"
+        case = Case.from_dict(data)
+    if initial_state != case.analysis.initial_state.value:
+        data = case.to_dict()
+        data["analysis"]["initial_state"] = initial_state
+        case = Case.from_dict(data)
+    return case
 
 
 def _clocks() -> tuple[float, float]:
@@ -117,6 +121,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         help="numba threads (default 1: on a loaded machine the CPU time of a second, spinning "
         "OpenMP thread is waiting, not work; set MKL_NUM_THREADS=1 as well)",
     )
+    parser.add_argument(
+        "--initial-state",
+        choices=("static", "rest"),
+        default="static",
+        help="the case's static start (the joint factorisation of track and soil: the memory "
+        "peak), or rest (u = v = 0: the time loop's own memory)",
+    )
     parser.add_argument("--build-only", action="store_true", help="report the DOFs and stop")
     parser.add_argument("--max-rss-gb", type=float, default=15.5)
     parser.add_argument("--min-free-gb", type=float, default=2.0)
@@ -131,6 +142,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "benchmark": "bench_scale",
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
         "resolution": args.resolution,
+        "initial_state": args.initial_state,
         "machine": {
             "platform": platform.platform(),
             "cpus": os.cpu_count(),
@@ -140,7 +152,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "available_memory_GB_start": _available_gb(),
         },
     }
-    case = _case(args.resolution)
+    case = _case(args.resolution, args.initial_state)
     w0, c0 = _clocks()
     model = build_model(case)
     w1, c1 = _clocks()
@@ -202,7 +214,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         }
     )
     record["machine"]["load_average_end"] = os.getloadavg()
-    path = args.json or HERE / "results" / f"bench_scale_{args.resolution}.json"
+    name = f"bench_scale_{args.resolution}_{args.initial_state}.json"
+    path = args.json or HERE / "results" / name
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(record, indent=2, default=str) + "\n")
     print(json.dumps(record, indent=1, default=str))

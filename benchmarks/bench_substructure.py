@@ -166,6 +166,7 @@ def _interleaved(
 ) -> dict[str, dict[str, float]]:
     """Time ``variants`` (name -> (numba threads, call)) in alternating rounds."""
     samples: dict[str, list[float]] = {k: [] for k in variants}
+    cpu: dict[str, list[float]] = {k: [] for k in variants}
     for th, f in variants.values():  # warm-up (compilation, caches, first-touch)
         kernels.set_num_threads(th)
         f()
@@ -174,9 +175,10 @@ def _interleaved(
         for k, (th, f) in variants.items():
             kernels.set_num_threads(th)
             for _ in range(per_round):
-                t0 = time.perf_counter()
+                c0, t0 = time.process_time(), time.perf_counter()
                 f()
                 samples[k].append(time.perf_counter() - t0)
+                cpu[k].append(time.process_time() - c0)
     out = {}
     for k, ts in samples.items():
         a = np.array(ts) * 1e3
@@ -184,6 +186,9 @@ def _interleaved(
             "median_ms": float(np.median(a)),
             "min_ms": float(a.min()),
             "p90_ms": float(np.percentile(a, 90)),
+            # CPU time of the process (all its threads; a waiting OpenMP thread spins, so with
+            # 2 threads on a loaded machine this counts waiting too)
+            "cpu_median_ms": float(np.median(cpu[k])) * 1e3,
             "samples": int(a.size),
         }
     return out
@@ -468,11 +473,16 @@ def _memory_floor(
             bw[variant] = {"ms": t, "GB_per_s": nbytes / (t * 1e-3) / 1e9}
         floor = min(med[f"triad_{key}_numba_{th}t"] for th in thread_counts)
         prefix = "Ku_kernel" if label == "Ku" else "zhai_step_kernel"
+        cpu1 = timings[f"triad_{key}_numba_1t"]["cpu_median_ms"]
         out[label] = {
             "bytes": nbytes,
             "triads": bw,
             "floor_ms": floor,
             "kernel_over_floor": {f"{th}t": med[f"{prefix}_{th}t"] / floor for th in thread_counts},
+            # one thread, CPU time: what a loaded machine distorts least
+            "floor_cpu_1t_ms": cpu1,
+            "triad_cpu_1t_GB_per_s": nbytes / (cpu1 * 1e-3) / 1e9,
+            "kernel_over_floor_cpu_1t": timings[f"{prefix}_1t"]["cpu_median_ms"] / cpu1,
         }
     k = 2**16 if args.quick else DRAM_TRIAD_N
     a, b, c = np.empty(k), np.ones(k), np.ones(k)
@@ -856,8 +866,8 @@ def _print_table(out: dict[str, Any]) -> None:
             rows.append(
                 (
                     key,
-                    f"{val['median_ms']:.2f} ms (min {val['min_ms']:.2f}, "
-                    f"{val['samples']} samples)",
+                    f"{val['median_ms']:.2f} ms (min {val['min_ms']:.2f}, CPU "
+                    f"{val['cpu_median_ms']:.2f}, {val['samples']} samples)",
                 )
             )
     for meth, b in out["stable_time_step"].items():
@@ -877,6 +887,13 @@ def _print_table(out: dict[str, Any]) -> None:
         over = ", ".join(f"{th} {r:.2f}x" for th, r in f["kernel_over_floor"].items())
         rows.append((f"{label} bytes / triad", f"{f['bytes'] / 1e6:.1f} MB; {bws}"))
         rows.append((f"{label} kernel / floor ({f['floor_ms']:.2f} ms)", over))
+        rows.append(
+            (
+                f"{label} kernel / floor, 1 thread, CPU time",
+                f"{f['kernel_over_floor_cpu_1t']:.2f}x (triad {f['floor_cpu_1t_ms']:.2f} ms CPU, "
+                f"{f['triad_cpu_1t_GB_per_s']:.1f} GB/s)",
+            )
+        )
     dram = fl["dram_triad"]
     rows.append(
         (
