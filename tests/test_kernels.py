@@ -129,27 +129,6 @@ def test_kernel_equals_csr_structured_box() -> None:
     assert abs(op.to_csr() - K_ref).max() < 1e-12 * abs(K_ref).max()
 
 
-def test_combined_product_with_zero_beta_skips_v_and_equals_csr() -> None:
-    """All β_e = 0 (explicit layers with mass-proportional damping only): K u to 1e-12 of the
-    COO reference, and v is not read (a NaN in v would give 0 · NaN = NaN if it were)."""
-    mesh, mats, idx, scale = _layered_box()
-    K_ref = _coo_reference(mesh.cells, mesh.n_nodes, mats[idx] * scale[:, None, None])
-    op = kernels.HexStiffnessOperator(mesh.cells, mesh.n_nodes, mats, idx, scale, block_size=16)
-    rng = np.random.default_rng(3)
-    u, v = rng.standard_normal((2, 3 * mesh.n_nodes))
-    zero = np.zeros(mesh.n_cells)
-    assert _rel(op.apply_combined(u, np.full_like(v, np.nan), zero), K_ref @ u) < 1e-12
-    out = np.full_like(u, 7.0)
-    assert np.all(op.apply_combined(None, v, zero, out=out) == 0.0)
-    out[:] = 1.0
-    op.apply_combined(None, v, 0.0, out=out, accumulate=True)
-    assert np.all(out == 1.0)
-    # a non-zero β after the zero one is used again (the flag follows the cached weights)
-    beta = rng.uniform(0.0, 1e-3, mesh.n_cells)
-    K_beta = _coo_reference(mesh.cells, mesh.n_nodes, mats[idx] * (scale * beta)[:, None, None])
-    assert _rel(op.apply_combined(u, v, beta), K_ref @ u + K_beta @ v) < 1e-12
-
-
 def test_kernel_result_independent_of_threads() -> None:
     mesh, mats, idx, scale = _layered_box()
     op = kernels.HexStiffnessOperator(mesh.cells, mesh.n_nodes, mats, idx, scale, block_size=8)

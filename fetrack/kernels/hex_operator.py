@@ -179,7 +179,6 @@ class HexStiffnessOperator:
         self._abs_matrices: NDArray[np.float64] | None = None
         self._beta_key: object = None
         self._beta_weight: NDArray[np.float64] = self._scale
-        self._beta_zero = False
         self._zeros_v = np.zeros(1)
 
     # -- properties
@@ -246,14 +245,12 @@ class HexStiffnessOperator:
             if not (isinstance(self._beta_key, tuple) and self._beta_key == key):
                 self._beta_weight = float(beta) * self._scale
                 self._beta_key = key
-                self._beta_zero = not np.any(self._beta_weight)
             return self._beta_weight
         if self._beta_key is beta:
             return self._beta_weight
         b = _per_cell(beta, self._n_cells, "beta", 0.0)
         self._beta_weight = b[self._order] * self._scale
         self._beta_key = beta
-        self._beta_zero = not np.any(self._beta_weight)
         return self._beta_weight
 
     def apply(
@@ -333,24 +330,16 @@ class HexStiffnessOperator:
         vv = self._vector(v, "v")
         uu = self._zeros_v if u is None else self._vector(u, "u")
         r = self._out(out, accumulate)
-        v_weight = self._v_weight(beta)
-        # every β_e = 0 (the reference case's explicit layers keep only α M): the v term adds
-        # exact zeros, so it is left out and v is not gathered (half of the product's loads)
-        use_v = not self._beta_zero
-        if not use_v and u is None:
-            if not accumulate:
-                r.fill(0.0)
-            return r
         c = self._colouring
         _hex_product(
             uu,
             vv,
             u is not None,
-            use_v,
+            True,
             self._cells,
             self._cell_matrix,
             self._scale,
-            v_weight,
+            self._v_weight(beta),
             self._matrices,
             c.block_ptr,
             c.colour_ptr,
