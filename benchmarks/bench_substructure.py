@@ -446,6 +446,32 @@ def _run_fetrack_subprocess(args: argparse.Namespace) -> dict[str, Any]:
     return res
 
 
+def _blas_info() -> dict[str, Any]:
+    """The BLAS kernels the kernel's gemm runs on, and the CPU LLVM compiles numba for.
+
+    OpenBLAS picks its kernels from the CPU it detects (``architecture``); in a VM whose CPU
+    model it does not know it may fall back to a generic SSE kernel (``Prescott``/``Katmai``),
+    which makes the kernel K·u ~2.2× slower (benchmarks/RESULTS.md, issue #15 item 5). Set
+    ``OPENBLAS_CORETYPE`` (e.g. ``SkylakeX`` or ``Haswell``) to override it.
+    """
+    from threadpoolctl import threadpool_info
+
+    try:
+        import llvmlite.binding as llvm
+
+        cpu = str(llvm.get_host_cpu_name())
+    except Exception:  # diagnostic only
+        cpu = "unknown"
+    return {
+        "llvm_host_cpu": cpu,
+        "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
+        "libraries": [
+            {k: d.get(k) for k in ("internal_api", "version", "architecture", "filepath")}
+            for d in threadpool_info()
+        ],
+    }
+
+
 def _memory_floor(
     args: argparse.Namespace,
     timings: dict[str, Any],
@@ -489,10 +515,14 @@ def _memory_floor(
     dram = {}
     for th in thread_counts:
         kernels.set_num_threads(th)
+        c0 = time.process_time()
         r = _timeit(lambda: _triad_numba(a, b, c, 0.5), repeat=5, warmup=1)
+        cpu_ms = (time.process_time() - c0) / 6 * 1e3
         dram[f"numba_{th}t"] = {
             "ms": r["median_ms"],
             "GB_per_s": 24 * k / (r["median_ms"] * 1e-3) / 1e9,
+            "cpu_mean_ms": cpu_ms,  # all threads' CPU (a waiting thread spins)
+            "GB_per_s_cpu": 24 * k / (cpu_ms * 1e-3) / 1e9,
         }
     out["dram_triad"] = {"elements_per_array": k, "bytes": 24 * k, **dram}
     return out
@@ -808,6 +838,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     out["timings"] = timings
     out["machine"]["load_average_end"] = os.getloadavg()
     out["machine"]["numba_threading_layer"] = kernels.threading_layer()
+    out["machine"]["blas"] = _blas_info()
     out["machine"]["env"] = {
         k: os.environ.get(k)
         for k in ("OMP_WAIT_POLICY", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
