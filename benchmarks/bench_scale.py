@@ -14,15 +14,19 @@ one JSON record:
 * peak resident memory after the set-up and after the steps (``ru_maxrss``);
 * the load average before and after.
 
+The track–soil system always starts from the static state (the joint factorisation of track
+and soil: the memory peak), whatever the case's ``analysis.initial_state`` says.
+
 A watchdog thread stops the process (exit status 3) when its resident memory passes
 ``--max-rss-gb`` or the machine's available memory falls below ``--min-free-gb``: the machine
 is shared, and the finest resolution must not push it into swapping or the OOM killer.
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_scale.py --resolution quick --steps 300
-    .venv/bin/python benchmarks/bench_scale.py --resolution full --steps 300
-    .venv/bin/python benchmarks/bench_scale.py --resolution 55 --steps 200   # f_max = 55 Hz
+    MKL_NUM_THREADS=1 .venv/bin/python benchmarks/bench_scale.py --resolution quick --steps 300
+    MKL_NUM_THREADS=1 .venv/bin/python benchmarks/bench_scale.py --resolution full --steps 300
+    # f_max = 70 Hz: 1,122,805 DOFs
+    MKL_NUM_THREADS=1 .venv/bin/python benchmarks/bench_scale.py --resolution 70 --steps 200
     # smoke test (tests/test_benchmarks_quick.py)
     .venv/bin/python benchmarks/bench_scale.py --resolution quick --steps 3 --json /tmp/s.json
 """
@@ -83,7 +87,7 @@ def _watchdog(max_rss_gb: float, min_free_gb: float, stop: threading.Event) -> N
             os._exit(3)
 
 
-def _case(resolution: str, initial_state: str) -> Case:
+def _case(resolution: str) -> Case:
     case = Case.from_toml(CASE)
     if resolution == "quick":
         case = quick_case(case)
@@ -91,10 +95,6 @@ def _case(resolution: str, initial_state: str) -> Case:
         data = case.to_dict()
         data["substructure"]["f_max"] = float(resolution)
         data["name"] = f"{case.name}-fmax{resolution}"
-        case = Case.from_dict(data)
-    if initial_state != case.analysis.initial_state.value:
-        data = case.to_dict()
-        data["analysis"]["initial_state"] = initial_state
         case = Case.from_dict(data)
     return case
 
@@ -121,13 +121,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         help="numba threads (default 1: on a loaded machine the CPU time of a second, spinning "
         "OpenMP thread is waiting, not work; set MKL_NUM_THREADS=1 as well)",
     )
-    parser.add_argument(
-        "--initial-state",
-        choices=("static", "rest"),
-        default="static",
-        help="the case's static start (the joint factorisation of track and soil: the memory "
-        "peak), or rest (u = v = 0: the time loop's own memory)",
-    )
     parser.add_argument("--build-only", action="store_true", help="report the DOFs and stop")
     parser.add_argument("--max-rss-gb", type=float, default=15.5)
     parser.add_argument("--min-free-gb", type=float, default=2.0)
@@ -142,7 +135,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "benchmark": "bench_scale",
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
         "resolution": args.resolution,
-        "initial_state": args.initial_state,
         "machine": {
             "platform": platform.platform(),
             "cpus": os.cpu_count(),
@@ -152,7 +144,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "available_memory_GB_start": _available_gb(),
         },
     }
-    case = _case(args.resolution, args.initial_state)
+    case = _case(args.resolution)
     w0, c0 = _clocks()
     model = build_model(case)
     w1, c1 = _clocks()
@@ -214,7 +206,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         }
     )
     record["machine"]["load_average_end"] = os.getloadavg()
-    name = f"bench_scale_{args.resolution}_{args.initial_state}.json"
+    name = f"bench_scale_{args.resolution}.json"
     path = args.json or HERE / "results" / name
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(record, indent=2, default=str) + "\n")
