@@ -295,3 +295,13 @@ def test_quasi_static_vehicle_on_the_substructure_equals_static_solutions(verifi
         measured_error=float(np.max(np.abs(force - static_force)) / np.max(np.abs(static_force))),
         tolerance=0.01,
     )
+
+
+def test_rest_start_on_the_substructure_is_refused_not_ignored():
+    """``initial_state = "rest"`` is not built for the track–soil scheme: the run says so
+    instead of starting from the static state it would otherwise solve silently."""
+    dynamic = 'type = "dynamic"\nt_end = 0.001\ninitial_state = "rest"'
+    text = CASE.replace('type = "static"', dynamic)
+    model = build_model(Case.from_toml_string(text))
+    with pytest.raises(NotImplementedError, match="initial_state = 'rest'"):
+        simulate(model)

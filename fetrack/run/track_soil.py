@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from fetrack.case import VEHICLE_QUANTITIES
+from fetrack.case import VEHICLE_QUANTITIES, InitialState
 from fetrack.integrators.mixed_soil import TrackSoilIntegrator, TrackSoilState, VehiclePart
 from fetrack.integrators.newmark import NewmarkParameters
 from fetrack.linsolve import factorize
@@ -88,11 +88,24 @@ class TrackSoilSystem(MixedSystem[TrackSoilState]):
 
 def build_track_soil_system(model: Model) -> TrackSoilSystem:
     """The track–soil system of ``model`` (with the case's vehicle, if any) at its static
-    start."""
+    start.
+
+    Raises
+    ------
+    NotImplementedError
+        ``analysis.initial_state = "rest"``: this scheme starts from the static state only.
+    """
     cm = model.coupled
     assert cm is not None
     case = model.case
     a = case.analysis
+    if a.initial_state == InitialState.REST:
+        # the joint static state is also the interface's and the geostatic stress's start
+        raise NotImplementedError(
+            "analysis.initial_state = 'rest' for a track on a [substructure]: not implemented "
+            "(the track–soil scheme starts from the static state of track, soil and vehicle); "
+            "use initial_state = 'static'"
+        )
     clock = _time.perf_counter()
     timing: dict[str, float] = {}
     grid, bound = coupled_time_step(model, time_grid(model))
