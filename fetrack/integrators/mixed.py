@@ -33,6 +33,8 @@ from numpy.typing import NDArray
 
 from fetrack.errors import SolverError
 from fetrack.integrators.columns import DofColumns
+from fetrack.integrators.compiled_step import MAX_BANDWIDTH, bandwidth_permutation
+from fetrack.integrators.compiled_vehicle_step import CompiledVehicleTrackStep
 from fetrack.integrators.newmark import Newmark, NewmarkState
 from fetrack.integrators.zhai import CsrOperator, Zhai, ZhaiState
 from fetrack.vehicle.base import VehicleModel
@@ -144,6 +146,14 @@ class VehicleTrackIntegrator:
         ``t -> (n_track,)`` external load on the track (gravity, other loads), N.
     row_dofs
         Every track DOF a contact row can use (the rails' ``uz`` and ``ry``), or ``None``.
+    compiled
+        Step with :class:`~fetrack.integrators.compiled_vehicle_step.CompiledVehicleTrackStep`
+        (the same step, its track arithmetic compiled, the track solved with a banded
+        Cholesky factor): ``True`` (``ValueError`` without ``row_dofs``, ``SolverError`` when
+        ``K_eff`` is not positive definite), ``False`` (numpy), or ``None``: compiled when
+        ``row_dofs`` is given, the bandwidth of ``K_eff`` after reverse Cuthill–McKee is at
+        most :data:`~fetrack.integrators.compiled_step.MAX_BANDWIDTH` and the banded factor
+        exists.
     """
 
     def __init__(
@@ -156,6 +166,7 @@ class VehicleTrackIntegrator:
         irregularity: Callable[[FloatArray], FloatArray],
         track_force: Callable[[float], FloatArray],
         row_dofs: NDArray[np.int64] | None = None,
+        compiled: bool | None = False,
     ) -> None:
         self.track = track
         self.vehicle = vehicle
@@ -178,6 +189,27 @@ class VehicleTrackIntegrator:
             if row_dofs is None
             else DofColumns(track.solve_effective, track.n, len(row_dofs), rows=row_dofs)
         )
+        self.compiled_step = self._compiled_step(compiled, row_dofs)
+
+    def _compiled_step(
+        self, compiled: bool | None, row_dofs: NDArray[np.int64] | None
+    ) -> CompiledVehicleTrackStep | None:
+        """The compiled step as ``compiled`` asks (see the class parameters)."""
+        if compiled is False:
+            return None
+        if row_dofs is None:
+            if compiled:
+                raise ValueError("the compiled step needs the contact rows' DOFs (row_dofs)")
+            return None
+        perm, bw = bandwidth_permutation(self.track.effective_matrix)
+        if compiled is None and bw > MAX_BANDWIDTH:
+            return None
+        try:
+            return CompiledVehicleTrackStep(self, row_dofs, CoupledState, perm, bw)
+        except SolverError:
+            if compiled:
+                raise
+            return None
 
     @property
     def dt(self) -> float:
@@ -185,11 +217,22 @@ class VehicleTrackIntegrator:
         return self.track.dt
 
     def checkpoint_state(self) -> dict[str, Any]:
-        """The wheels' cached columns (a resumed run must solve the same ones together)."""
+        """The wheels' cached columns (a resumed run must solve the same ones together), or
+        the compiled step's."""
+        if self.compiled_step is not None:
+            return {"compiled": self.compiled_step.checkpoint_state()}
         return {"columns": self.columns.checkpoint_state()}
 
     def restore_checkpoint_state(self, state: dict[str, Any]) -> None:
         """Take back what :meth:`checkpoint_state` saved."""
+        if ("compiled" in state) != (self.compiled_step is not None):
+            raise ValueError(
+                "checkpoint: written by the other step kernel (analysis.mixed_step); resume "
+                "with the one that wrote it"
+            )
+        if self.compiled_step is not None:
+            self.compiled_step.restore_checkpoint_state(state["compiled"])
+            return
         self.columns.restore_checkpoint_state(state["columns"])
 
     def _rows_matrix(
@@ -224,6 +267,8 @@ class VehicleTrackIntegrator:
 
     def step(self, state: CoupledState) -> CoupledState:
         """Advance one step (see the module docstring)."""
+        if self.compiled_step is not None:
+            return self.compiled_step.step(state)
         t1 = state.time + self.dt
         q1, qd1 = self.zhai.predict(state.vehicle)
         x = self.wheel_x(t1)

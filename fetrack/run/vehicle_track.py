@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from fetrack.case import VEHICLE_QUANTITIES
+from fetrack.case import VEHICLE_QUANTITIES, MixedStep
 from fetrack.integrators.mixed import CoupledState, VehicleTrackIntegrator
 from fetrack.linsolve import factorize
 from fetrack.model.loads import LoadSet
@@ -28,6 +28,9 @@ from fetrack.run.traffic import ProbeZero, track_probe_values
 from fetrack.run.vehicle import vehicle_setup, vehicle_start
 
 __all__ = ["build_vehicle_track_system"]
+
+#: ``analysis.mixed_step`` as the integrator's ``compiled`` argument.
+_COMPILED = {MixedStep.AUTO: None, MixedStep.COMPILED: True, MixedStep.NUMPY: False}
 
 
 def _rail_row_dofs(model: Model, rails: list[str]) -> NDArray[np.int64]:
@@ -64,6 +67,7 @@ def build_vehicle_track_system(model: Model) -> MixedSystem[CoupledState]:
         setup.irregularity,
         force,
         row_dofs=_rail_row_dofs(model, setup.rails),
+        compiled=_COMPILED[a.mixed_step],
     )
     initial = integrator.init(u0, q0, f0)
     wheels = WheelRecords(setup, case.probes, grid.n_steps, integrator)
