@@ -101,7 +101,14 @@ class CompiledVehicleTrackStep:
         if perm is None or bandwidth is None:
             perm, bandwidth = bandwidth_permutation(k_eff)
         self.bandwidth = int(bandwidth)
-        self.factor = BandedFactor(k_eff, perm)
+        band = BandedFactor(k_eff, perm)
+        from fetrack.kernels.banded import band_to_profile
+
+        diag, vals, ptr, first = band_to_profile(band.ab)
+        # the factor in row-profile storage: half the band's entries (kernels/banded.py)
+        self.factor = (diag, vals, ptr, first, band.perm)
+        self.inverse_perm = np.empty_like(band.perm)
+        self.inverse_perm[band.perm] = np.arange(n)
         self.rail_dofs = np.unique(np.asarray(row_dofs, dtype=np.int64))
         self.where = np.full(n, -1, dtype=np.int64)
         self.where[self.rail_dofs] = np.arange(self.rail_dofs.size)
@@ -134,7 +141,7 @@ class CompiledVehicleTrackStep:
         k0 = self.n_columns
         k1 = k0 + dofs.size
         out = np.empty((dofs.size, self.rail_dofs.size))
-        self._vs.rail_columns(self.factor.ab, self.factor.perm, dofs, self.rail_dofs, out)
+        self._vs.rail_columns(self.factor, self.inverse_perm, dofs, self.rail_dofs, out)
         self.columns[k0:k1] = out
         self.dof_slot[dofs] = np.arange(k0, k1)
         self.n_columns = k1
@@ -216,8 +223,7 @@ class CompiledVehicleTrackStep:
         for _ in range(2):
             status = self._vs.vehicle_track_step(
                 rhs,
-                self.factor.ab,
-                self.factor.perm,
+                self.factor,
                 self.where,
                 self.dof_slot,
                 self.columns,

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fetrack.kernels._numba import JIT
-from fetrack.kernels.banded import band_solve_into
+from fetrack.kernels.banded import profile_solve_into
 from fetrack.kernels.mixed_step import (
     STATUS_CONTACT_FAILED,
     STATUS_DONE,
@@ -43,8 +43,7 @@ BoolArray = NDArray[np.bool_]
 @numba.njit(**JIT)
 def vehicle_track_step(
     rhs: FloatArray,
-    ab: FloatArray,
-    perm: IntArray,
+    factor: tuple[FloatArray, FloatArray, IntArray, IntArray, IntArray],
     where: IntArray,
     dof_slot: IntArray,
     columns: FloatArray,
@@ -66,9 +65,9 @@ def vehicle_track_step(
     ----------
     rhs
         ``(n,)`` the Newmark effective right-hand side at ``t_{n+1}``, N.
-    ab, perm
-        The banded Cholesky factor of ``K_eff`` and its permutation
-        (:func:`fetrack.kernels.banded.band_solve_into`).
+    factor
+        ``(diag, vals, ptr, first, perm)``: the Cholesky factor of ``K_eff`` in row-profile
+        storage and its permutation (:func:`fetrack.kernels.banded.profile_solve_into`).
     where
         ``(n,)`` each DOF's index among the rails' DOFs (``-1``: not a rail DOF).
     dof_slot
@@ -118,7 +117,8 @@ def vehicle_track_step(
         return STATUS_NEED_DOF_COLUMNS
     y0 = np.empty(n)
     work = np.empty(n)
-    band_solve_into(ab, perm, rhs, y0, work)
+    diag, vals, ptr, first, perm = factor
+    profile_solve_into(diag, vals, ptr, first, perm, rhs, y0, work, 0)
     # δ₀ = N u₀ + r − B q and A = N K_eff⁻¹ Nᵀ: the columns of wheel jj's DOFs read at the
     # rail DOFs of wheel j (zero rows and columns for a wheel off the track, as in numpy)
     d0 = np.zeros(w)
@@ -156,7 +156,7 @@ def vehicle_track_step(
             continue
         for q in range(nq):
             load[dofs[j, q]] += coef[j, q] * force[j]
-    band_solve_into(ab, perm, load, u1, work)
+    profile_solve_into(diag, vals, ptr, first, perm, load, u1, work, 0)
     for i in range(n):
         u1[i] = y0[i] - u1[i]
     return STATUS_DONE
@@ -164,17 +164,23 @@ def vehicle_track_step(
 
 @numba.njit(**JIT)
 def rail_columns(
-    ab: FloatArray, perm: IntArray, dofs: IntArray, rail_dofs: IntArray, out: FloatArray
+    factor: tuple[FloatArray, FloatArray, IntArray, IntArray, IntArray],
+    inverse_perm: IntArray,
+    dofs: IntArray,
+    rail_dofs: IntArray,
+    out: FloatArray,
 ) -> None:  # pragma: no cover - compiled
     """``out[k] = (K_eff⁻¹ e_{dofs[k]})[rail_dofs]`` ``(len(dofs), len(rail_dofs))``: the
-    columns of single DOFs against the banded factor, kept at the rails' DOFs only."""
+    columns of single DOFs against the factor (``factor`` as for :func:`vehicle_track_step`,
+    ``inverse_perm[perm[k]] = k``), kept at the rails' DOFs only."""
+    diag, vals, ptr, first, perm = factor
     n = perm.size
     e = np.zeros(n)
     x = np.empty(n)
     work = np.empty(n)
     for k in range(dofs.size):
         e[dofs[k]] = 1.0
-        band_solve_into(ab, perm, e, x, work)
+        profile_solve_into(diag, vals, ptr, first, perm, e, x, work, inverse_perm[dofs[k]])
         e[dofs[k]] = 0.0
         for i in range(rail_dofs.size):
             out[k, i] = x[rail_dofs[i]]
