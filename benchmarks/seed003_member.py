@@ -12,6 +12,9 @@ Usage::
     git worktree add --detach /tmp/fetrack-15ef0f1 15ef0f1
     .venv/bin/python benchmarks/seed003_member.py --baseline-tree /tmp/fetrack-15ef0f1
     .venv/bin/python benchmarks/seed003_member.py --quick    # 0.3 s: a smoke test
+    # the numpy step and the compiled one (analysis.mixed_step) one after the other:
+    .venv/bin/python benchmarks/seed003_member.py --no-baseline --mixed-step numpy \
+        --mixed-step compiled
 """
 
 from __future__ import annotations
@@ -35,8 +38,13 @@ BASELINE = ROOT / "benchmarks" / "seed003_member_baseline.toml"
 RESULTS = ROOT / "benchmarks" / "results"
 
 
-def _case_file(source: Path, folder: Path, t_end: float | None, tag: str = "") -> Path:
+def _case_file(
+    source: Path, folder: Path, t_end: float | None, tag: str = "", mixed_step: str | None = None
+) -> Path:
     text = source.read_text(encoding="utf-8")
+    if mixed_step is not None:
+        text, n = re.subn(r"(?m)^\[analysis\]$", f'[analysis]\nmixed_step = "{mixed_step}"', text)
+        assert n == 1, source
     if t_end is not None:
         text, n = re.subn(r"(?m)^t_end = [^\n#]*", f"t_end = {t_end:g} ", text)
         assert n == 1, source
@@ -136,17 +144,28 @@ def main() -> int:
         help="the baseline's two truncated runs, s",
     )
     parser.add_argument("--no-baseline", action="store_true", help="the current member only")
+    parser.add_argument(
+        "--mixed-step",
+        choices=("auto", "compiled", "numpy"),
+        action="append",
+        help="run the current member with this analysis.mixed_step (repeatable: one run each; "
+        "default: the example's own, 'auto')",
+    )
     parser.add_argument("--json", type=Path, help="default: results/seed003_member[_quick].json")
     args = parser.parse_args()
     runs: list[dict[str, Any]] = []
     baseline: dict[str, Any] | None = None
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        case = _case_file(CURRENT, folder, 0.3 if args.quick else None)
-        for k in range(args.repeats):
-            result = {"role": "current", **run_member(case, folder / f"run{k}")}
-            print(json.dumps(result), flush=True)
-            runs.append(result)
+        for kind in args.mixed_step or [None]:
+            case = _case_file(
+                CURRENT, folder, 0.3 if args.quick else None, f"{kind or 'default'}-", kind
+            )
+            for k in range(args.repeats):
+                out = folder / f"run-{kind or 'default'}-{k}"
+                result = {"role": "current", "mixed_step": kind or "auto", **run_member(case, out)}
+                print(json.dumps(result), flush=True)
+                runs.append(result)
         if not args.no_baseline:
             tree = args.baseline_tree or ROOT
             t_ends = (0.05, 0.3) if args.quick else tuple(args.baseline_t_end)

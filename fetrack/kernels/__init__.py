@@ -17,8 +17,13 @@ numpy/scipy reference it is tested against (``tests/test_kernels.py``):
   tension-free track under a vehicle (:mod:`fetrack.integrators.compiled_step`). Reference: the
   numpy step of :class:`~fetrack.integrators.mixed_soil.TrackSoilIntegrator`
   (``tests/test_compiled_step.py``, histories to round-off).
-* :func:`~fetrack.kernels.banded.band_solve` — back-substitution with a banded Cholesky factor.
-  Reference: ``scipy.linalg.cho_solve_banded``.
+* :func:`~fetrack.kernels.vehicle_step.vehicle_track_step` — the track part of one step of a
+  vehicle on a bonded track (:mod:`fetrack.integrators.compiled_vehicle_step`). Reference: the
+  numpy step of :class:`~fetrack.integrators.mixed.VehicleTrackIntegrator`
+  (``tests/test_compiled_vehicle_step.py``, histories to round-off).
+* :func:`~fetrack.kernels.banded.band_solve` — back-substitution with a banded Cholesky factor;
+  :func:`~fetrack.kernels.banded.profile_solve_into` the same with the factor in row-profile
+  storage. Reference: ``scipy.linalg.cho_solve_banded``.
 * :func:`~fetrack.kernels.envelopes.fold_wheels` — the wheels' envelopes along x. Reference: the
   Python loop of :class:`~fetrack.run.envelopes.EnvelopeTracker` (bit for bit).
 
@@ -55,8 +60,9 @@ Modules
   :func:`make_stiffness_operator`;
 * :mod:`fetrack.kernels.csr` — :func:`assemble_hex_csr`, :class:`ParallelCsrOperator`;
 * :mod:`fetrack.kernels.vectors` — :func:`zhai_predict`, :func:`zhai_correct`;
-* :mod:`fetrack.kernels.mixed_step`, :mod:`fetrack.kernels.banded`,
-  :mod:`fetrack.kernels.envelopes` — imported by their users when needed.
+* :mod:`fetrack.kernels.mixed_step`, :mod:`fetrack.kernels.vehicle_step`,
+  :mod:`fetrack.kernels.banded`, :mod:`fetrack.kernels.envelopes` — imported by their users
+  when needed.
 """
 
 from fetrack.kernels._numba import get_num_threads, max_threads, set_num_threads, threading_layer
