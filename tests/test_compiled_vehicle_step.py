@@ -132,7 +132,8 @@ def test_a_checkpoint_of_the_compiled_step_resumes_bit_for_bit(tmp_path: Path) -
     assert again.integrator.compiled_step.solves == solved_then  # type: ignore[attr-defined]
     for step in range(saved_at + 1, steps + 1):
         state = again.integrator.step(state)
-        for got, want in zip((state.contact_force, state.track.displacement), history[step - 1]):
+        now = (state.contact_force, state.track.displacement)
+        for got, want in zip(now, history[step - 1], strict=True):
             np.testing.assert_array_equal(got, want, err_msg=f"step {step}")
     again.close()
 
