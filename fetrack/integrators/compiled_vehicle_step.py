@@ -113,7 +113,7 @@ class CompiledVehicleTrackStep:
         self.where = np.full(n, -1, dtype=np.int64)
         self.where[self.rail_dofs] = np.arange(self.rail_dofs.size)
         self.hertz_k = np.ascontiguousarray(integ.contact.stiffness, dtype=np.float64)
-        self.incidence = np.ascontiguousarray(integ._B, dtype=np.float64)
+        self.incidence = np.ascontiguousarray(integ.vehicle.wheel_incidence, dtype=np.float64)
         w = self.incidence.shape[0]
         self._need = np.zeros(1 + 4 * w + 1, dtype=np.int64)
         self._empty_rows = (np.zeros(0, dtype=np.int64), np.zeros(0))
@@ -220,6 +220,8 @@ class CompiledVehicleTrackStep:
         delta = np.empty(w)
         counts = np.zeros(1, dtype=np.int64)
         need = self._need
+        if need.size < 1 + dofs.size:  # room for every DOF of every row (no bounds checks)
+            need = self._need = np.zeros(1 + dofs.size, dtype=np.int64)
         for _ in range(2):
             status = self._vs.vehicle_track_step(
                 rhs,
