@@ -70,7 +70,9 @@ def _rail_load(cm: CoupledModel, model: Model, x: float, value: float) -> np.nda
     return f
 
 
-def mixed_run(implicit: bool, dt: float, t_end: float, unilateral: bool = False):  # type: ignore[no-untyped-def]
+def mixed_run(  # type: ignore[no-untyped-def]
+    implicit: bool, dt: float, t_end: float, unilateral: bool = False, overlap: bool = False
+):
     """Rail displacement under the load, a soil probe and the interface forces over time."""
     cm, model = _model(implicit, unilateral)
     shape = _rail_load(cm, model, 3.0, 1.0)
@@ -86,6 +88,7 @@ def mixed_run(implicit: bool, dt: float, t_end: float, unilateral: bool = False)
         soil_constrained=cm.fixed_dynamic,
         track_force=lambda t: _force(t) * shape,
         implicit_soil=cm.implicit_soil(),
+        overlap=overlap,
     )
     n_t = cm.track.n_dofs
     state = integ.init(np.zeros(n_t), np.zeros(cm.n_soil))
@@ -174,6 +177,27 @@ def test_implicit_layer_agrees_with_the_monolithic_solution():
     )
     assert np.min(rail) == pytest.approx(peak_rail, rel=0.01)
     assert np.min(soil) == pytest.approx(peak_soil, rel=0.01)
+    assert err_rail < 0.02 and err_soil < 0.02
+
+
+def test_soil_overlap_gives_the_same_step():
+    """``overlap = True`` (the soil's K u + C v on a second thread during the track solve, the
+    lean concrete's share corrected afterwards) against the sequential step, which the test
+    above checks against the monolithic solution: the same histories to 1e-10 of their peaks,
+    and the same agreement with the monolithic solution (2 %)."""
+    cm_i, _ = _model(True)
+    dt = 0.9 * cm_i.soil_stable_time_step().dt_max
+    t_end = 0.03
+    n = round(t_end / dt)
+    dt = t_end / n
+    seq = mixed_run(True, dt, t_end)
+    par = mixed_run(True, dt, t_end, overlap=True)
+    for a, b in zip(seq, par, strict=True):
+        np.testing.assert_allclose(b, a, rtol=0.0, atol=1e-10 * np.max(np.abs(a)))
+    sub = 8
+    ref_rail, ref_soil = monolithic_run(dt / sub, t_end)
+    err_rail = np.max(np.abs(par[0] - ref_rail[::sub])) / abs(np.min(ref_rail))
+    err_soil = np.max(np.abs(par[1] - ref_soil[::sub])) / abs(np.min(ref_soil))
     assert err_rail < 0.02 and err_soil < 0.02
 
 

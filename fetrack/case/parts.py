@@ -102,6 +102,9 @@ class Analysis(CaseModel):
     mass: MassKind = MassKind.CONSISTENT
     plane: Plane = Plane.SPATIAL
     mixed_step: MixedStep = MixedStep.AUTO
+    #: track on a 3D substructure: the explicit soil's K u + C v on a second thread while the
+    #: track system is solved (the same numbers to round-off; a linear soil only)
+    soil_overlap: bool = False
 
     @model_validator(mode="after")
     def _dynamic_needs_end(self) -> Self:

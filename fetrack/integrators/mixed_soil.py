@@ -46,7 +46,9 @@ DOFs ``3·node + c`` (``n_s``), vehicle vectors on the vehicle DOFs.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cached_property
 from time import perf_counter
@@ -315,6 +317,13 @@ class TrackSoilIntegrator:
         ``True`` (``ValueError`` when the model is not one it serves), ``False`` (numpy), or
         ``None``: compiled when the model is one it serves and its bandwidth is at most
         :data:`~fetrack.integrators.compiled_step.MAX_BANDWIDTH`.
+    overlap
+        Compute the explicit soil's restoring force ``K u + C v`` at the predicted state on a
+        second thread while the main thread solves the implicit system (its back-substitution
+        releases the GIL, as do fetrack's numba kernels). The implicit solid DOFs' share is
+        then corrected by ``K_EIᵀ Δu_I + C_EIᵀ Δv_I`` (their solved minus predicted motion):
+        the same step as without it, to round-off. A linear soil only (a Mohr–Coulomb
+        operator updates its state when applied: ``ValueError``); not with the compiled step.
     """
 
     def __init__(
@@ -338,6 +347,7 @@ class TrackSoilIntegrator:
         implicit_soil: ImplicitSoil | None = None,
         open_capacity: int = 256,
         compiled: bool | None = False,
+        overlap: bool = False,
     ) -> None:
         n_t = int(track_stiffness.shape[0])
         m_s = np.asarray(soil_mass, dtype=np.float64)
@@ -427,6 +437,32 @@ class TrackSoilIntegrator:
         self._row_gap = -interface.row_gap  # P = −k (u_t − u_s − _row_gap) − c (v_t − v_s)
         self._tangential = ~np.asarray(interface.normal, dtype=bool)
         self.compiled_step = _compiled_step(self, compiled, open_capacity)
+        self._overlap: ThreadPoolExecutor | None = None
+        self._pending: Future[Any] | None = None  # a restoring force not consumed (a failed step)
+        if overlap:
+            self._start_overlap()
+
+    def _start_overlap(self) -> None:
+        if self.compiled_step is not None:
+            raise ValueError("overlap: not with the compiled step (analysis.mixed_step)")
+        if self._stateful_soil() is not None:
+            raise ValueError(
+                "overlap: the soil operator keeps a state (Mohr–Coulomb) and cannot be "
+                "applied ahead of the track solve; use a linear soil or overlap = false"
+            )
+        imp = self.implicit_soil
+        if imp is not None and imp.n_dofs:
+            self._kie_t = sp.csr_matrix(imp.coupling_stiffness.T)
+            self._cie_t = sp.csr_matrix(imp.coupling_damping.T)
+        self._overlap = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fetrack-soil")
+
+    def _drop_pending(self) -> None:
+        """Wait for and discard a restoring force a failed step left behind."""
+        job, self._pending = self._pending, None
+        if job is not None:
+            # a failure of the job itself: the failed step has reported its own error
+            with contextlib.suppress(Exception):
+                self.soil.discard_terms(job.result())
 
     @property
     def dt(self) -> float:
@@ -444,7 +480,11 @@ class TrackSoilIntegrator:
         return self._B
 
     def close(self) -> None:
-        """Release the track factorisations."""
+        """Release the track factorisations (and the overlap thread)."""
+        self._drop_pending()
+        if self._overlap is not None:
+            self._overlap.shutdown()
+            self._overlap = None
         self._rows.close()
         self.track.close()
 
@@ -641,6 +681,9 @@ class TrackSoilIntegrator:
         t1 = state.time + self.dt
         clock = perf_counter()
         us1, vs1 = self.soil.predict(state.soil)
+        if self._overlap is not None:
+            self._drop_pending()
+            self._pending = self._overlap.submit(self.soil.restoring_terms, us1, vs1)
         t_soil = perf_counter() - clock
         t_vehicle = 0.0
         clock = perf_counter()
@@ -759,11 +802,23 @@ class TrackSoilIntegrator:
         t_track = perf_counter() - clock
         clock = perf_counter()
         imp = self.implicit_soil
+        restoring = None
+        if self._pending is not None:
+            restoring, self._pending = self._pending.result(), None
         if imp is not None and imp.n_dofs:
+            u_i = tstate.displacement[self.n_track :]
+            v_i = tstate.velocity[self.n_track :]
+            if restoring is not None:
+                # K u + C v was taken at the predicted implicit DOFs: add their correction
+                r = restoring[0]
+                r += self._kie_t @ (u_i - us1[imp.dofs])
+                r += self._cie_t @ (v_i - vs1[imp.dofs])
             # the held implicit DOFs of the explicit soil follow the implicit solution
-            us1[imp.dofs] = tstate.displacement[self.n_track :]
-            vs1[imp.dofs] = tstate.velocity[self.n_track :]
-        sstate = self.soil.correct(state.soil, us1, vs1, self.soil_load(t1, p_eff))
+            us1[imp.dofs] = u_i
+            vs1[imp.dofs] = v_i
+        sstate = self.soil.correct(
+            state.soil, us1, vs1, self.soil_load(t1, p_eff), restoring=restoring
+        )
         t_soil += perf_counter() - clock
         clock = perf_counter()
         vstate = None

@@ -249,6 +249,7 @@ class Zhai:
         self._pool: list[NDArray[np.float64]] = []
         # zeroed accumulation buffer for K u + C v with the operators of fetrack.kernels
         self._work = np.zeros(n) if getattr(stiffness, "uses_numba_threads", False) else None
+        self._side_work: NDArray[np.float64] | None = None  # restoring_terms' buffer
         # predictor of the next step, computed by the fused correction: (state, u, v)
         self._next: (
             tuple[weakref.ref[ZhaiState], NDArray[np.float64], NDArray[np.float64]] | None
@@ -295,6 +296,28 @@ class Zhai:
         return arr
 
     # -- forces
+    def restoring_terms(
+        self, u: NDArray[np.float64], v: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+        """``(K u + C v − D v, D)`` as :meth:`correct` needs them (``D``: the diagonal part of a
+        :class:`~fetrack.integrators.operators.RayleighDamping`, or ``None``), for
+        ``correct(..., restoring=...)``.
+
+        Computed into a buffer of its own (never the one :meth:`correct` uses), so that it can
+        run on another thread while this integrator is idle; hand the result to the next
+        :meth:`correct` exactly once (which zeroes the buffer), or to :meth:`discard_terms`.
+        """
+        if self._work is None:
+            return self._restoring(u, v)
+        if self._side_work is None:
+            self._side_work = np.zeros(self._n)
+        return self._restoring(u, v, self._side_work)
+
+    def discard_terms(self, terms: tuple[NDArray[np.float64], NDArray[np.float64] | None]) -> None:
+        """Give back the buffer of :meth:`restoring_terms` unused."""
+        if terms[0] is self._side_work:
+            terms[0].fill(0.0)
+
     def restoring_force(
         self, u: NDArray[np.float64], v: NDArray[np.float64]
     ) -> NDArray[np.float64]:
@@ -306,19 +329,22 @@ class Zhai:
 
     def _release(self, r: NDArray[np.float64]) -> None:
         """Zero the accumulation buffer after use (when ``r`` is that buffer)."""
-        if r is self._work:
+        if r is self._work or r is self._side_work:
             r.fill(0.0)
 
     def _restoring(
-        self, u: NDArray[np.float64], v: NDArray[np.float64]
+        self,
+        u: NDArray[np.float64],
+        v: NDArray[np.float64],
+        buffer: NDArray[np.float64] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
         """``(K u + C v − D v, D)`` with ``D`` the diagonal part of a RayleighDamping.
 
         With an operator of :mod:`fetrack.kernels` the result is accumulated into the integrator's
         zeroed work buffer (no zero-fill pass); whoever consumes it calls :meth:`_release` (the
-        fused correction zeroes it while reading it).
+        fused correction zeroes it while reading it). ``buffer``: another zeroed buffer to use.
         """
-        work = self._work
+        work = self._work if buffer is None else buffer
         try:
             if self._rayleigh is not None:
                 d = self._rayleigh
@@ -350,10 +376,12 @@ class Zhai:
         u: NDArray[np.float64],
         v: NDArray[np.float64],
         a_old: NDArray[np.float64] | None = None,
+        restoring: tuple[NDArray[np.float64], NDArray[np.float64] | None] | None = None,
     ) -> tuple[NDArray[np.float64], float, bool, tuple[NDArray[np.float64], ...] | None]:
         """``a = M⁻¹(F − K u − C v)``, ``max|a|``, finiteness, and (fused, when ``a_old`` is
-        given) the predictor ``(u, v)`` of the next step computed in the same pass."""
-        r, diag = self._restoring(u, v)
+        given) the predictor ``(u, v)`` of the next step computed in the same pass.
+        ``restoring``: ``(K u + C v − D v, D)`` computed beforehand (:meth:`restoring_terms`)."""
+        r, diag = self._restoring(u, v) if restoring is None else restoring
         if self._fused:
             a = self._new_array()
             nxt = None
@@ -379,7 +407,7 @@ class Zhai:
                 np.ascontiguousarray(v),
                 self._inv_mass,
                 a,
-                zero_restoring=r is self._work,
+                zero_restoring=r is self._work or r is self._side_work,
                 next_step=pred,
             )
             return a, float(amax), bool(finite), nxt
@@ -472,6 +500,8 @@ class Zhai:
         u_next: NDArray[np.float64],
         v_next: NDArray[np.float64],
         force_next: ArrayLike | None = None,
+        *,
+        restoring: tuple[NDArray[np.float64], NDArray[np.float64] | None] | None = None,
     ) -> ZhaiState:
         """Accelerations at ``t_{n+1}`` and the new state.
 
@@ -484,6 +514,9 @@ class Zhai:
         force_next
             ``(n,)`` total external force at ``t_{n+1}`` (loads, interface forces), N; ``None``
             for zero.
+        restoring
+            ``(K u_next + C v_next − D v_next, D)`` from :meth:`restoring_terms`, if the caller
+            computed it already (``None``: computed here).
 
         Returns
         -------
@@ -503,7 +536,7 @@ class Zhai:
         u_next = np.ascontiguousarray(_vec(u_next, self._n, "u_next"))
         v_next = np.ascontiguousarray(_vec(v_next, self._n, "v_next"))
         a, amax, finite, nxt = self._accelerations(
-            self._force(force_next, "force_next"), u_next, v_next, state.a
+            self._force(force_next, "force_next"), u_next, v_next, state.a, restoring
         )
         self._check(step, time, amax, finite, u_next)
         new = ZhaiState(time=time, u=u_next, v=v_next, a=a, a_prev=state.a, step=step)

@@ -13,11 +13,14 @@ class JitOptions(TypedDict):
     cache: bool
     fastmath: bool
     boundscheck: bool
+    nogil: bool
 
 
 #: Options of every ``numba.njit`` of the package: cached on disk (next to the modules, in
-#: ``__pycache__``), no fastmath (no reassociation, no FMA contraction), no bounds checks.
-JIT: JitOptions = {"cache": True, "fastmath": False, "boundscheck": False}
+#: ``__pycache__``), no fastmath (no reassociation, no FMA contraction), no bounds checks, and
+#: the GIL released while compiled code runs (the track–soil step computes the soil's restoring
+#: force on a second thread while the main thread solves the track: ``analysis.soil_overlap``).
+JIT: JitOptions = {"cache": True, "fastmath": False, "boundscheck": False, "nogil": True}
 
 
 def set_num_threads(n: int) -> None:

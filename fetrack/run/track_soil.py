@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from fetrack.case import VEHICLE_QUANTITIES
+from fetrack.errors import CaseError
 from fetrack.integrators.mixed_soil import TrackSoilIntegrator, TrackSoilState, VehiclePart
 from fetrack.integrators.newmark import NewmarkParameters
 from fetrack.linsolve import factorize
@@ -131,6 +132,12 @@ def build_track_soil_system(model: Model) -> TrackSoilSystem:
         )
     materials = {name: case.material(name) for name in cm.soil_mesh.mesh.materials}
     plastic = plastic_track_soil(cm, materials, bool(a.gravity), u_s, soil_static + held)
+    if plastic is not None and a.soil_overlap:
+        raise CaseError(
+            "analysis.soil_overlap = true: not with Mohr–Coulomb layers (their operator updates "
+            "its stress state when applied, so it cannot run ahead of the track solve); "
+            "allowed: false"
+        )
     if plastic is None:
         soil_k = cm.soil_stiffness_operator()
         soil_c = cm.soil_damping_operator(soil_k)
@@ -153,6 +160,7 @@ def build_track_soil_system(model: Model) -> TrackSoilSystem:
         parameters=NewmarkParameters(a.newmark.beta, a.newmark.gamma),
         solver=a.solver.value,
         implicit_soil=cm.implicit_soil(),
+        overlap=a.soil_overlap,
     )
     initial = integ.init(u_t, u_s, q0, f0)
     timing["integrator_setup_s"] = _time.perf_counter() - clock
