@@ -21,7 +21,7 @@ against ``ω_t h = √(k/m_t) h`` with the soil node at 0.8 of its own explicit 
 
 Usage::
 
-    .venv/bin/python benchmarks/subcycle_bound.py [--quick]
+    .venv/bin/python benchmarks/subcycle_bound.py [--quick] [--json out.json]
 """
 
 from __future__ import annotations
@@ -85,6 +85,7 @@ def macro_radius(m: int, wt_h: float, soil_h: float = 1.6, share: float = 0.5) -
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--json", type=Path, help="also write the record here")
     args = parser.parse_args()
     case = Case.from_toml(CASE)
     if args.quick:
@@ -130,6 +131,8 @@ def main() -> None:
     }
     out["steps"] = grid.n_steps
     print(json.dumps(out, indent=2))
+    if args.json is not None:
+        args.json.write_text(json.dumps(out, indent=2) + "\n")
 
 
 if __name__ == "__main__":

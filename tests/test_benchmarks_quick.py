@@ -55,12 +55,20 @@ SCRIPTS: dict[str, list[str]] = {
     "bench_stable_step.py": ["--quick", "--json", "{tmp}/stable_step.json"],
     "bench_track.py": ["--quick", "--out", "{tmp}/track.json"],
     "bench_track_solve.py": ["--quick", "--repeat", "2", "--json", "{tmp}/track_solve.json"],
+    "bench_track_iterative.py": [
+        "--quick",
+        "--overlap-loop",
+        "5",
+        "--json",
+        "{tmp}/track_iterative.json",
+    ],
     "compare_commits.py": ["{root}", "{root}", "--quick", "--json", "{tmp}/compare.json"],
     "linsolve_solve_phase.py": ["--quick", "--json", "{tmp}/linsolve.json"],
     "plot_reference_studies.py": ["--quick", "{tmp}/figures"],
     "seed000_member.py": ["--quick", "--json", "{tmp}/member.json"],
     "seed003_member.py": ["--quick", "--no-baseline", "--json", "{tmp}/seed003_member.json"],
     "seed004_gap.py": ["table", "--quick", "{tmp}/figures"],
+    "subcycle_bound.py": ["--quick", "--json", "{tmp}/subcycle.json"],
 }
 # modules the scripts import, not scripts themselves
 NOT_SCRIPTS = {"seed004_soil.py"}
@@ -107,6 +115,13 @@ def test_benchmark_script_runs_quick(script: str, tmp_path: Path):
         assert len(double) >= 3  # SuperLU's three orderings at least
         assert all(r["rel_residual"] < 1e-10 for r in double)
         assert all(r["rel_diff_vs_first"] < 1e-10 for r in double)
+    if script == "bench_track_iterative.py":  # the overlapped step is the sequential one
+        diff = json.loads((tmp_path / "track_iterative.json").read_text())["overlap_loop"]
+        assert diff["rel_diff"]["track_u"] < 1e-10 and diff["rel_diff"]["soil_u"] < 1e-10
+    if script == "subcycle_bound.py":  # the run's scheme (m = 1) is stable, m = 2 is not
+        radius = json.loads((tmp_path / "subcycle.json").read_text())["two_node_macro_radius"]
+        assert all(r < 1.0 + 1e-9 for r in radius["m=1"].values())
+        assert all(r > 1.0 for r in radius["m=2"].values())
     if script == "bench_moving_load.py":
         run = json.loads((tmp_path / "moving_load.json").read_text())["runs"][0]
         assert run["timing"]["stable_step_s"] > 0 and run["soil_stable_dt_s"] > run["dt_s"]
