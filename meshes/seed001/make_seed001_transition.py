@@ -94,9 +94,15 @@ def _lines(*pieces: tuple[float, float, float]) -> np.ndarray:
     return np.unique(np.round(np.concatenate(out), 9))
 
 
-def build(dx: float = 0.6, dx_far: float = 1.2, dy: float = 0.35) -> meshio.Mesh:
+def build(
+    dx: float = 0.6, dx_far: float = 1.2, dy: float = 0.35, slab_cells: int = 2
+) -> meshio.Mesh:
     """The transition mesh; ``dx`` along x from the abutment to 75 m, ``dx_far`` beyond and
-    over the abutment's far end, ``dy`` across under the TCL."""
+    over the abutment's far end, ``dy`` across under the TCL, ``slab_cells`` cells through the
+    thickness of each of the TCL, the HSB and the reinforced trackbed."""
+    if slab_cells < 1:
+        raise ValueError(f"slab_cells = {slab_cells} must be >= 1")
+    ns = slab_cells + 1
     height = Z_REINF_BOTTOM - Z_BOTTOM
     # logical columns: abutment | cement-treated gravel | gravel | adapter | uniform
     n1 = max(2, int(np.ceil((CTG_BOTTOM + SLOPE * height) / dx)))
@@ -113,9 +119,9 @@ def build(dx: float = 0.6, dx_far: float = 1.2, dy: float = 0.35) -> meshio.Mesh
         np.round(
             np.concatenate(
                 [
-                    np.linspace(Z_TCL_BOTTOM, 0.0, 3),
-                    np.linspace(Z_HSB_BOTTOM, Z_TCL_BOTTOM, 3),
-                    np.linspace(Z_REINF_BOTTOM, Z_HSB_BOTTOM, 3),
+                    np.linspace(Z_TCL_BOTTOM, 0.0, ns),
+                    np.linspace(Z_HSB_BOTTOM, Z_TCL_BOTTOM, ns),
+                    np.linspace(Z_REINF_BOTTOM, Z_HSB_BOTTOM, ns),
                     [Z_REINF_BOTTOM - d for d in (0.5, 1.0, 1.6, 2.3, T_UPPER)],
                     np.linspace(Z_BOTTOM, Z_UPPER_BOTTOM, 4),
                 ]
@@ -222,9 +228,12 @@ def main() -> None:
     parser.add_argument("--dx", type=float, default=0.6, help="cell size along x near the track, m")
     parser.add_argument("--dx-far", type=float, default=1.2, help="cell size beyond 75 m, m")
     parser.add_argument("--dy", type=float, default=0.35, help="cell size across under the TCL")
+    parser.add_argument(
+        "--slab-cells", type=int, default=2, help="cells through the TCL, HSB, reinforced layer"
+    )
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args()
-    mesh = build(args.dx, args.dx_far, args.dy)
+    mesh = build(args.dx, args.dx_far, args.dy, args.slab_cells)
     meshio.gmsh.write(args.out, mesh, fmt_version="2.2", binary=True)
     n = len(mesh.cells_dict["hexahedron"])
     print(f"wrote {args.out}: {len(mesh.points)} nodes, {n} hexahedra")
