@@ -156,8 +156,10 @@ def tables(members: list[Member]) -> str:
             cells.append(f"{_pct(lo2)} / {_pct(hi2)} ({_pct(lo)} / {_pct(hi)})")
         row = f"| {m.study} | {m.trackbed} | {m.speed_kmh:.0f} km/h | " + " | ".join(cells)
         out.append(row + " |")
-    out.append("| seed 001 (300 km/h) | Mohr–Coulomb | 300 km/h | 0 (reference) | −9.2 % | "
-               "+10.5 % | +8.0 % |")
+    out.append(
+        "| seed 001 (300 km/h) | Mohr–Coulomb | 300 km/h | 0 (reference) | −9.2 % | "
+        "+10.5 % | +8.0 % |"
+    )
     out += [
         "",
         "| study | trackbed | speed | impact x (TCL max) | TCL max there | HSB max there | "

@@ -98,3 +98,44 @@ def test_quick_case_runs_a_few_steps_from_table1_static_loads(at_root: None, tmp
     checked = {c["name"]: c for c in summary["stress_lines"]["checked"]}
     assert checked["TCL"]["allowable_Pa"] == pytest.approx(1.7e6) and checked["TCL"]["passed"]
     assert checked["HSB"]["allowable_Pa"] == pytest.approx(1.57e6) and checked["HSB"]["passed"]
+
+
+def test_quick_mesh_is_the_scripts_with_the_documented_layer_volumes():
+    """meshes/seed001/seed001_transition_quick.msh is what the script writes with the quick
+    options (--dx 2.4 --dx-far 4.8 --dy 0.7 --slab-cells 1), and its layers have the volumes of
+    the documented geometry in closed form (the wedges' and layers' areas by hand)."""
+    import importlib.util
+
+    from fetrack.mesh.io import read_msh
+
+    folder = ROOT / "meshes" / "seed001"
+    spec = importlib.util.spec_from_file_location("gen001", folder / "make_seed001_transition.py")
+    assert spec is not None and spec.loader is not None
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    mesh = read_msh(folder / "seed001_transition_quick.msh")
+    fresh = script.build(dx=2.4, dx_far=4.8, dy=0.7, slab_cells=1)
+    np.testing.assert_allclose(mesh.nodes, fresh.points, atol=1e-12)
+    # cell volumes by five tetrahedra (exact for the planar-faced hexahedra of the script)
+    tets = ((0, 1, 3, 4), (1, 2, 3, 6), (1, 4, 5, 6), (3, 4, 6, 7), (1, 3, 4, 6))
+    vol = np.zeros(mesh.cells.shape[0])
+    for a, b, c, d in tets:
+        pa, pb, pc, pd = (mesh.nodes[mesh.cells[:, i]] for i in (a, b, c, d))
+        vol += np.einsum("ij,ij->i", pb - pa, np.cross(pc - pa, pd - pa)) / 6.0
+    expected = {
+        "TCL": 120 * 0.24 * 2.8,
+        "HSB": 120 * 0.3 * 3.4,
+        "abutment": 10 * 5.3 * 10,
+        "cement_treated_gravel": 10 * 5 * (2 + 5 / 2),
+        "gravel": 10 * 5 * 3,
+        "reinforced_trackbed": 110 * 0.3 * 10,
+        "upper_trackbed": 110 * 3 * 10 - 10 * (3 * 2 + (5**2 - 2**2) / 2) - 10 * 3 * 3,
+        "lower_trackbed": 110 * 2 * 10 - 10 * (2 * 2 + 2**2 / 2) - 10 * 3 * 2,
+    }
+    for tag, name in enumerate(mesh.materials):
+        assert vol[mesh.cell_material == tag].sum() == pytest.approx(expected[name], rel=1e-9)
+    assert np.ptp(
+        mesh.nodes[mesh.cells][:, :, 2][mesh.cell_material == mesh.materials.index("TCL")], axis=1
+    ).max() == (pytest.approx(0.24))  # one cell through the TCL
+    with pytest.raises(ValueError, match="slab_cells = 0"):
+        script.build(slab_cells=0)
