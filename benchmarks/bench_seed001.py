@@ -32,6 +32,8 @@ from typing import Any
 
 from fetrack.case import Case
 from fetrack.case.placement import end_time
+from fetrack.model.model import build_model
+from fetrack.run.estimate import plan_steps
 from fetrack.study.variants import quick_case
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -80,14 +82,17 @@ def _child(case: Case, out: Path) -> dict[str, float]:
 
 
 def measure(quick: bool, steps: int, work: Path) -> dict[str, dict[str, Any]]:
-    """Per variant: the two short runs and the extrapolated whole run."""
+    """Per variant: the two short runs (at the whole run's step) and the extrapolated whole run."""
     base = Case.from_toml(CASE)
     if quick:
         base = quick_case(base)
     base = base.with_values({"vehicle.speed_kmh": SPEED_KMH, "output.plots": False})
     results: dict[str, dict[str, Any]] = {}
-    # the stable step is the elastic mesh's (a perfectly plastic tangent is never stiffer)
-    short = _probe_dt(base, work / "dt")
+    # the run's own step (auto: dt_safety x the soil's stability bound); the stable step is the
+    # elastic mesh's also with Mohr-Coulomb (a perfectly plastic tangent is never stiffer)
+    plan = plan_steps(build_model(base))
+    assert plan is not None
+    short = plan.dt
     for name, values in VARIANTS.items():
         case = base.with_values(values) if values else base
         t_full = end_time(case)
@@ -114,12 +119,6 @@ def measure(quick: bool, steps: int, work: Path) -> dict[str, dict[str, Any]]:
         results["mohr_coulomb"]["step_cpu_ms"] / results["linear"]["step_cpu_ms"]
     )
     return results
-
-
-def _probe_dt(case: Case, out: Path) -> float:
-    """The run's automatic step (s): a one-step run with ``t_end`` tiny."""
-    row = _child(case.with_values({"analysis.t_end": 1e-6}), out)
-    return row["dt_s"]
 
 
 def main() -> None:
