@@ -13,7 +13,7 @@ wall time because the machine is shared (8 engineers on 2 cores): the wall time 
 its CPU time times the machine's contention, reported as measured.
 
 Usage: ``python benchmarks/bench_seed001.py [--quick] [--steps 150]
-[--json benchmarks/results/bench_seed001.json]``
+[--variants linear,mohr_coulomb] [--json benchmarks/results/bench_seed001.json]``
 """
 
 from __future__ import annotations
@@ -81,7 +81,9 @@ def _child(case: Case, out: Path) -> dict[str, float]:
     return row
 
 
-def measure(quick: bool, steps: int, work: Path) -> dict[str, dict[str, Any]]:
+def measure(
+    quick: bool, steps: int, work: Path, variants: tuple[str, ...] = tuple(VARIANTS)
+) -> dict[str, dict[str, Any]]:
     """Per variant: the two short runs (at the whole run's step) and the extrapolated whole run."""
     base = Case.from_toml(CASE)
     if quick:
@@ -93,7 +95,8 @@ def measure(quick: bool, steps: int, work: Path) -> dict[str, dict[str, Any]]:
     plan = plan_steps(build_model(base))
     assert plan is not None
     short = plan.dt
-    for name, values in VARIANTS.items():
+    for name in variants:
+        values = VARIANTS[name]
         case = base.with_values(values) if values else base
         t_full = end_time(case)
         assert t_full is not None
@@ -115,9 +118,10 @@ def measure(quick: bool, steps: int, work: Path) -> dict[str, dict[str, Any]]:
             "peak_rss_gb": max(r["peak_rss_gb"] for r in runs),
             "n_dofs": runs[0]["n_dofs"],
         }
-    results["mohr_coulomb"]["step_ratio"] = (
-        results["mohr_coulomb"]["step_cpu_ms"] / results["linear"]["step_cpu_ms"]
-    )
+    if {"linear", "mohr_coulomb"} <= set(results):
+        results["mohr_coulomb"]["step_ratio"] = (
+            results["mohr_coulomb"]["step_cpu_ms"] / results["linear"]["step_cpu_ms"]
+        )
     return results
 
 
@@ -126,9 +130,16 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="the case's [quick] variant")
     ap.add_argument("--steps", type=int, default=150, help="steps of the shorter timed run")
     ap.add_argument("--json", type=Path, default=None, help="write the results here")
+    ap.add_argument(
+        "--variants", default="linear,mohr_coulomb", help="comma-separated: linear,mohr_coulomb"
+    )
     args = ap.parse_args()
+    variants = tuple(v for v in args.variants.split(",") if v)
+    unknown = set(variants) - set(VARIANTS)
+    if unknown:
+        ap.error(f"--variants: unknown {sorted(unknown)}; choose from {sorted(VARIANTS)}")
     with tempfile.TemporaryDirectory(prefix="bench_seed001_") as tmp:
-        results = measure(args.quick, args.steps, Path(tmp))
+        results = measure(args.quick, args.steps, Path(tmp), variants)
     target = TARGET_QUICK_S if args.quick else TARGET_FULL_S
     for name, row in results.items():
         print(
@@ -137,7 +148,8 @@ def main() -> None:
             f"{row['full_cpu_s_extrapolated'] / 60:6.1f} min CPU (target {target / 60:.0f} min)"
             f"  peak {row['peak_rss_gb']:.2f} GB"
         )
-    print(f"Mohr-Coulomb step / linear step: {results['mohr_coulomb']['step_ratio']:.2f}")
+    if "step_ratio" in results.get("mohr_coulomb", {}):
+        print(f"Mohr-Coulomb step / linear step: {results['mohr_coulomb']['step_ratio']:.2f}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         meta = {

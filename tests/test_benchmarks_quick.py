@@ -59,6 +59,15 @@ SCRIPTS: dict[str, list[str]] = {
     "linsolve_solve_phase.py": ["--quick", "--json", "{tmp}/linsolve.json"],
     "plot_reference_studies.py": ["--quick", "{tmp}/figures"],
     "seed000_member.py": ["--quick", "--json", "{tmp}/member.json"],
+    "bench_seed001.py": [
+        "--quick",
+        "--steps",
+        "3",
+        "--variants",
+        "linear",
+        "--json",
+        "{tmp}/s1.json",
+    ],
     "seed003_member.py": ["--quick", "--no-baseline", "--json", "{tmp}/seed003_member.json"],
     "seed004_gap.py": ["table", "--quick", "{tmp}/figures"],
 }
