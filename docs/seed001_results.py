@@ -107,6 +107,13 @@ def _columns(path: Path) -> dict[str, np.ndarray]:
     return {name: body[:, i] for i, name in enumerate(head)}
 
 
+def _speed_kmh(vehicle: dict[str, Any]) -> float:
+    """The speed of a member's case (written canonical: ``speed`` in m/s), km/h."""
+    if "speed_kmh" in vehicle:
+        return float(vehicle["speed_kmh"])
+    return round(3.6 * float(vehicle["speed"]), 6)
+
+
 def _trackbed(case: dict[str, Any]) -> str:
     models = {m["name"]: m.get("model", "elastic") for m in case.get("materials", [])}
     return "Mohr–Coulomb" if "mohr_coulomb" in models.values() else "linear"
@@ -127,7 +134,7 @@ def load(runs: Path) -> list[Member]:
             members.append(
                 Member(
                     study=study,
-                    speed_kmh=float(case["vehicle"]["speed_kmh"]),
+                    speed_kmh=_speed_kmh(case["vehicle"]),
                     trackbed=_trackbed(case),
                     summary=summary,
                     envelopes=_columns(folder / "envelopes.csv"),
