@@ -68,8 +68,10 @@ def test_speed_study_members_are_the_seeds_speeds_and_train(
 
 def test_mohr_coulomb_study_makes_table2_trackbed_plastic(at_root: None, tmp_path: Path):
     plan = sweep.plan_study(sweep.Study.from_toml(STUDIES / "seed001_mc.toml"), tmp_path)
-    assert len(plan.members) == 1
-    case = plan.members[0].case
+    assert len(plan.members) == 2
+    linear = {m.name: m.model for m in plan.members[0].case.materials}
+    assert set(linear.values()) == {"elastic"}
+    case = plan.members[1].case
     mats = {m.name: m for m in case.materials}
     for name, c, phi in (("upper_trackbed", 3e3, 32.0), ("lower_trackbed", 5e3, 30.0)):
         assert mats[name].model == "mohr_coulomb"
