@@ -190,7 +190,7 @@ def wheel_rail_forces(
     q: FloatArray,
     v: FloatArray,
     speed: float,
-    curvature: float = 0.0,
+    curvature: float | FloatArray = 0.0,
     friction: float | None = 0.3,
     rail: FloatArray | None = None,
     rail_rate: FloatArray | None = None,
@@ -207,7 +207,7 @@ def wheel_rail_forces(
     speed
         ``V``, m/s (> 0).
     curvature
-        ``κ`` of the track, 1/m (+ turning left).
+        ``κ`` of the track, 1/m (+ turning left): one for all, or ``(m,)`` per wheelset.
     friction
         μ of the Shen–Hedrick–Elkins saturation, or ``None`` for Kalker's linear law.
     rail, rail_rate
@@ -227,7 +227,8 @@ def wheel_rail_forces(
     approach = np.maximum(-lift * cd, 0.0)
     normal = table.hertz * approach**1.5
     vv = float(speed)
-    path = vv * (1.0 - curvature * (y[:, None] + eta))
+    kappa = np.reshape(np.asarray(curvature, dtype=np.float64), (-1, 1))
+    path = vv * (1.0 - kappa * (y[:, None] + eta))
     xi_x = (path - eta * vyaw[:, None] - (vv / table.nominal_radius + vspin[:, None]) * r) / vv
     lat = (vy[:, None] - head_v[:, :, 0] + r * vroll[:, None] - vv * yaw[:, None]) * cd
     vert = vz[:, None] - head_v[:, :, 1] + eta * vroll[:, None]
