@@ -307,18 +307,34 @@ class LateralConsistTrack:
         converged when every load's residual is below ``tol`` of the consist's weight."""
         m = self.n_wheelsets
         scale = self.weight
-        rr = guess.copy()
         shape = (m, 2, 3)
         eye = np.eye(6 * m)
-        for it in range(max_iter):
+
+        def evaluate(rr: FloatArray) -> tuple[_Contact, FloatArray, float]:
             dm = (compliance @ rr).reshape(shape)
             c = self.contact(q, qd, meas0 + dm, rate0 + rate_factor * dm, rate_factor)
             g = rr - c.load.ravel()
-            if float(np.max(np.abs(g))) <= tol * scale:
+            return c, g, float(np.max(np.abs(g)))
+
+        rr = guess.copy()
+        c, g, norm = evaluate(rr)
+        for it in range(max_iter):
+            if norm <= tol * scale:
                 return rr, c.forces, it
             assert c.jac is not None
             ba = np.einsum("wij,wjk->wik", c.jac, compliance.reshape(m, 6, 6 * m))
-            rr = rr - np.linalg.solve(eye - ba.reshape(6 * m, 6 * m), g)
+            step = np.linalg.solve(eye - ba.reshape(6 * m, 6 * m), g)
+            # halve the step while the residual grows: the table is piecewise linear and
+            # S1002's contact point jumps between two of its nodes, where a full Newton step
+            # can cycle
+            lam = 1.0
+            while True:
+                trial = rr - lam * step
+                ct, gt, nt = evaluate(trial)
+                if nt < norm or lam < 1.0 / 64.0:
+                    break
+                lam *= 0.5
+            rr, c, g, norm = trial, ct, gt, nt
         raise SolverError(
             f"lateral wheel–rail contact of {self.consist.n_cars} cars: Newton did not converge "
             f"in {max_iter} iterations"
