@@ -44,6 +44,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from fetrack.blas import single_threaded_openblas
 from fetrack.errors import SolverError
 from fetrack.integrators.columns import DofColumns
 from fetrack.integrators.compiled_step import MAX_BANDWIDTH, BandedFactor, bandwidth_permutation
@@ -72,6 +73,23 @@ class _Contact:
     forces: WheelRailForces
     load: FloatArray  # (m, 2, 3)
     jac: FloatArray | None  # (m, 6, 6)
+
+
+def _coupled_groups(compliance: FloatArray, m: int, link_tol: float) -> list[IntArray]:
+    """The unknowns of each run of wheelsets (front to rear) linked by compliance above
+    ``link_tol`` of its largest entry: the blocks of the Newton system (with windowed columns,
+    a bogie or two bogies of neighbouring cars; the static compliance links farther wheelsets
+    by less, which the Newton iteration, its residual exact, does not need)."""
+    block = np.abs(compliance.reshape(m, 6, m, 6)).max(axis=(1, 3))
+    linked = block > link_tol * float(block.max())
+    rows = np.arange(6 * m).reshape(m, 6)
+    out, start = [], 0
+    for w in range(m - 1):
+        if not linked[start : w + 1, w + 1 :].any():
+            out.append(rows[start : w + 1].ravel())
+            start = w + 1
+    out.append(rows[start:].ravel())
+    return out
 
 
 class LateralConsistTrack:
@@ -302,9 +320,12 @@ class LateralConsistTrack:
         guess: FloatArray,
         tol: float = 1e-9,
         max_iter: int = 30,
+        link_tol: float = 1e-10,
     ) -> tuple[FloatArray, WheelRailForces, int]:
         """Newton on ``R = Φ(m₀ + A R, ṁ₀ + c A R)`` (``R`` ``(24 N,)``, module docstring);
-        converged when every load's residual is below ``tol`` of the consist's weight."""
+        converged when every load's residual is below ``tol`` of the consist's weight; the
+        Jacobian leaves out the links between wheelsets below ``link_tol`` of the compliance
+        (:func:`_coupled_groups`)."""
         m = self.n_wheelsets
         scale = self.weight
         shape = (m, 2, 3)
@@ -316,6 +337,7 @@ class LateralConsistTrack:
             g = rr - c.load.ravel()
             return c, g, float(np.max(np.abs(g)))
 
+        groups = _coupled_groups(compliance, m, link_tol)
         rr = guess.copy()
         c, g, norm = evaluate(rr)
         for it in range(max_iter):
@@ -323,7 +345,10 @@ class LateralConsistTrack:
                 return rr, c.forces, it
             assert c.jac is not None
             ba = np.einsum("wij,wjk->wik", c.jac, compliance.reshape(m, 6, 6 * m))
-            step = np.linalg.solve(eye - ba.reshape(6 * m, 6 * m), g)
+            jac = eye - ba.reshape(6 * m, 6 * m)
+            step = np.empty_like(g)
+            for rows in groups:  # the wheelsets that see each other through the rails
+                step[rows] = np.linalg.solve(jac[np.ix_(rows, rows)], g[rows])
             # halve the step while the residual grows: the table is piecewise linear and
             # S1002's contact point jumps between two of its nodes, where a full Newton step
             # can cycle
@@ -379,7 +404,14 @@ class LateralConsistTrack:
         self, stiffness_solve: Callable[[FloatArray], FloatArray], t0: float = 0.0
     ) -> LateralState:
         """The consist standing (rolling at its speed, at rest) on the track under its static
-        stiffness (``stiffness_solve``: ``K_t⁻¹``), and the track in that equilibrium."""
+        stiffness (``stiffness_solve``: ``K_t⁻¹``), and the track in that equilibrium (OpenBLAS
+        on one thread: its dense solves are small and many)."""
+        with single_threaded_openblas():
+            return self._static_start(stiffness_solve, t0)
+
+    def _static_start(
+        self, stiffness_solve: Callable[[FloatArray], FloatArray], t0: float
+    ) -> LateralState:
         n, nw = self.track.n, 6 * self.n_wheelsets
         m = self.n_wheelsets
         dofs, coef = self._flat_rows(t0)
@@ -402,7 +434,7 @@ class LateralConsistTrack:
 
         def contact(qq: FloatArray) -> tuple[FloatArray, WheelRailForces]:
             rr, f, _ = self.solve_contact(
-                qq, zero, meas_g, still, compliance, 0.0, memo["r"], tol=1e-12
+                qq, zero, meas_g, still, compliance, 0.0, memo["r"], tol=1e-12, link_tol=1e-6
             )
             memo["r"] = rr
             return rr, f
