@@ -245,8 +245,9 @@ def test_bad_lateral_cars_names_the_field(
     assert "Traceback" not in capsys.readouterr().err
 
 
-def test_flexible_track_consist_is_not_implemented() -> None:
+def test_consist_off_the_track_names_x0() -> None:
+    # eight cars span 195 m of wheelsets: they do not fit on the example's 60 m of track
     case = Case.from_dict(_lateral_case(lateral_cars=8))
     assert case.vehicle is not None and case.vehicle.lateral_cars == 8
-    with pytest.raises(NotImplementedError, match=r"lateral_cars = 8.*rigid track only"):
+    with pytest.raises(CaseError, match=r"vehicle\.x0 = 28 m: the lateral car\(s\) span"):
         build_lateral_track_system(build_model(case))

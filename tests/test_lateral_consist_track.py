@@ -105,14 +105,24 @@ def _consist(
     cs = LateralConsist.build([car] * len(runs), coupler)
     newmark = track_newmark(model, DT)
     return LateralConsistTrack(
-        model, cs, runs, newmark, _zero_track_force(model), X0, **kw  # type: ignore[arg-type]
+        model,
+        cs,
+        runs,
+        newmark,
+        _zero_track_force(model),
+        X0,
+        **kw,  # type: ignore[arg-type]
     )
 
 
 def _single(run: RigidTrackCar, x_centre: float) -> tuple[LateralCarTrack, LateralState]:
     model = _model()
     system = LateralCarTrack(
-        model, run, track_newmark(model, DT), _zero_track_force(model), x_centre  # type: ignore[arg-type]
+        model,
+        run,
+        track_newmark(model, DT),
+        _zero_track_force(model),
+        x_centre,  # type: ignore[arg-type]
     )
     return system, system.static_start(lambda rhs: solve_track_static(model, rhs))
 

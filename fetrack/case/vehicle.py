@@ -120,7 +120,8 @@ class Vehicle(CaseModel):
     towards +x; the curves of ``[[alignment]]`` act on it (curvature and cant).
     ``lateral_cars`` (with ``lateral = true``): the number of such cars in a row joined by
     tight-lock couplers and inter-vehicle dampers (:mod:`fetrack.vehicle.lateral_consist`;
-    seed 002 runs 8); only 1 is coupled to the flexible track so far.
+    seed 002 runs 8), all coupled to the flexible track
+    (:mod:`fetrack.run.lateral_consist_track`).
     """
 
     preset: str | None = None

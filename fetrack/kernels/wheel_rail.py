@@ -34,10 +34,12 @@ FloatArray = NDArray[np.float64]
 
 
 @numba.njit(**JIT)
-def _interp(y0: float, h: float, table: FloatArray, col: int, y: float) -> float:  # pragma: no cover
+def _interp(
+    y0: float, h: float, table: FloatArray, col: int, y: float
+) -> float:  # pragma: no cover - compiled
     n = table.shape[0]
     s = (y - y0) / h
-    i = int(math.floor(s))
+    i = math.floor(s)
     if i < 0:
         i = 0
     if i > n - 2:
@@ -101,7 +103,6 @@ def _wheelset(
         side = 1.0 if s == 0 else -1.0
         eta_abs = _interp(y0, h, tab, 2 + s, y)
         dy = y + eta_abs - side * half
-        head_y = meas[s, 0] - e * meas[s, 2]
         head_z = meas[s, 1] + dy * meas[s, 2]
         head_vy = rate[s, 0] - e * rate[s, 2]
         head_vz = rate[s, 1] + dy * rate[s, 2]

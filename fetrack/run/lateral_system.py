@@ -153,9 +153,7 @@ class LateralSystem(SystemBase[LateralState]):
         axle = self.integrator.weight / (4.0 * n_cars)
         info: dict[str, Any] = criteria_summary(history, axle)
         if n_cars > 1:
-            info["cars"] = [
-                criteria_summary(_car_history(history, j), axle) for j in range(n_cars)
-            ]
+            info["cars"] = [criteria_summary(_car_history(history, j), axle) for j in range(n_cars)]
         return {"lateral_car": info}
 
     def close(self) -> None:

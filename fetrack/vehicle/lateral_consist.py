@@ -26,8 +26,9 @@ point, so two cars each on its own tangent (``q = q_ref``) are articulated by ``
 coupler's yaw deflection is ``Δψ + 2 κ e``. A coupler with yaw stiffness therefore carries a
 yaw moment in steady curving; the forces are internal (their sum over the consist is zero).
 
-The flexible-track coupling of a consist (:mod:`fetrack.run.lateral_system`) is not built: a
-case with ``vehicle.cars > 1`` raises :class:`NotImplementedError` there.
+The consist on the flexible track is :mod:`fetrack.run.lateral_consist_track` (each car on its
+own curve there: the constant deflection becomes ``(κ_i + κ_{i+1}) e`` in yaw and the cant
+difference in roll).
 """
 
 from __future__ import annotations
