@@ -180,6 +180,7 @@ class LateralConsistTrack:
         if not np.allclose(np.diff(tab.y), self._h, rtol=1e-9, atol=0.0):
             raise ValueError("the compiled contact law needs a uniformly spaced table")
         self.runs: tuple[RigidTrackCar, ...] = ()
+        self._rows_memo: tuple[float, IntArray, FloatArray] | None = None
         self.set_runs(runs)
 
     # -- the cars' curves
@@ -242,9 +243,14 @@ class LateralConsistTrack:
 
     # -- the contact law on the rails' measures
     def _flat_rows(self, t: float) -> tuple[IntArray, FloatArray]:
+        # the step's rows again for its observation (the same time): kept
+        if self._rows_memo is not None and self._rows_memo[0] == t:
+            return self._rows_memo[1], self._rows_memo[2]
         dofs, coef = rail_rows(self.model, self.wheel_x(t))
         m = 6 * self.n_wheelsets
-        return dofs.reshape(m, 4), coef.reshape(m, 4)
+        dofs, coef = dofs.reshape(m, 4), coef.reshape(m, 4)
+        self._rows_memo = (t, dofs, coef)
+        return dofs, coef
 
     def _law_numpy(
         self, ws: FloatArray, wv: FloatArray, meas: FloatArray, rate: FloatArray

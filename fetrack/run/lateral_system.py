@@ -213,7 +213,7 @@ def build_lateral_track_system(model: Model) -> LateralSystem:
     n_cars = vehicle.lateral_cars
     weight = car.total_mass * 9.81
     geo = WheelsetGeometry(s1002_wheel(), rail_60e1())
-    table = WheelRailTable.from_geometry(geo, weight / 8.0)
+    table = WheelRailTable.cached(geo, weight / 8.0)
     alignment = alignment_of(case.alignment) if case.alignment else None
     consist = LateralConsist.build([car] * n_cars, tight_lock_coupler())
     span = float(car.body_x[WHEELSETS[0]] - car.body_x[WHEELSETS[-1]] - consist.car_x[-1])

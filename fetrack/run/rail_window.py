@@ -124,11 +124,10 @@ class RailWindowColumns:
                 rhs[d[d >= 0], b] = 1.0
             sol = np.asarray(solve(rhs)).reshape(self.n, len(batch))
             for b, (c, p) in enumerate(batch):
-                for k in range(p, nn, period):
-                    if self.node_dofs[k, c] < 0:
-                        continue
-                    win = pad[k : k + width]  # nodes k − half … k + half
-                    cols[k, c] = np.where(win >= 0, sol[np.maximum(win, 0), b], 0.0)
+                ks = np.arange(p, nn, period)
+                ks = ks[self.node_dofs[ks, c] >= 0]
+                win = pad[ks[:, None] + np.arange(width)]  # nodes k − half … k + half
+                cols[ks, c] = np.where(win >= 0, sol[np.maximum(win, 0), b], 0.0)
         return cols
 
     def compliance(self, dofs: IntArray, coef: FloatArray) -> FloatArray:

@@ -34,8 +34,11 @@ force ``P`` of the rail on the wheel (``Q/P``: the derailment quotient L/V).
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,6 +51,9 @@ FloatArray = NDArray[np.float64]
 __all__ = ["WheelRailForces", "WheelRailTable", "wheel_rail_forces"]
 
 SIDES = np.array([1.0, -1.0])  # left, right
+_TABLE_VERSION = "wheel-rail-table-1"  # change when from_geometry's numbers change
+_TABLE_ARRAYS = ("y", "roll", "height", "eta", "radius", "angle")
+_TABLE_CONSTANTS = ("nominal_radius", "hertz", "f11", "f22", "reference_load")
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,6 +136,54 @@ class WheelRailTable:
             gab * coeff.c22,
             float(reference_load),
         )
+
+    @classmethod
+    def cached(
+        cls,
+        geometry: WheelsetGeometry,
+        reference_load: float,
+        cache_dir: str | Path | None = None,
+        **options: float,
+    ) -> WheelRailTable:
+        """:meth:`from_geometry`, kept on disk: the table of a pair of profiles does not change
+        between runs (241 contact searches, seconds of CPU), so it is read back from
+        ``cache_dir`` (default ``$FETRACK_CACHE_DIR`` or ``~/.cache/fetrack``) when a file of
+        the same inputs (profiles, wheelset geometry, load, options; their SHA-256) is there,
+        and written after it is computed (a cache that cannot be written is skipped)."""
+        g = geometry
+        digest = hashlib.sha256(_TABLE_VERSION.encode())
+        for arr in (g.wheel.s, g.wheel.z, g.rail.s, g.rail.z):
+            digest.update(np.ascontiguousarray(arr, dtype=np.float64).tobytes())
+        scalars = [g.nominal_radius, g.gauge, g.taping_half_distance, g.rail_inclination]
+        scalars += [g.gauge_depth, float(reference_load)]
+        scalars += [float(options[k]) for k in sorted(options)]
+        digest.update(repr((scalars, sorted(options))).encode())
+        folder = Path(
+            cache_dir
+            if cache_dir is not None
+            else os.environ.get("FETRACK_CACHE_DIR", Path.home() / ".cache" / "fetrack")
+        )
+        path = folder / f"wheel_rail_{digest.hexdigest()[:24]}.npz"
+        try:
+            with np.load(path) as data:
+                arrays = {k: np.array(data[k]) for k in _TABLE_ARRAYS}
+                consts = data["constants"]
+            return cls(**arrays, **dict(zip(_TABLE_CONSTANTS, map(float, consts), strict=True)))
+        except (OSError, KeyError, ValueError):
+            pass
+        table = cls.from_geometry(geometry, reference_load, **options)  # type: ignore[arg-type]
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+            np.savez(
+                tmp,
+                constants=np.array([getattr(table, k) for k in _TABLE_CONSTANTS]),
+                **{k: getattr(table, k) for k in _TABLE_ARRAYS},
+            )
+            os.replace(tmp, path)  # atomic: parallel members never read half a file
+        except OSError:
+            pass
+        return table
 
     def lookup(self, y: FloatArray) -> tuple[FloatArray, ...]:
         """``(φ₀, z₀, η, r, δ)`` at the shifts ``y`` (shape ``(m,)``; the last three
