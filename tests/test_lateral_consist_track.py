@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -36,7 +37,7 @@ from fetrack.vehicle.lateral_car import LateralCar, point_rows
 from fetrack.vehicle.lateral_consist import LateralConsist, tight_lock_coupler
 from fetrack.vehicle.lateral_dynamics import RigidTrackCar
 from fetrack.vehicle.lateral_presets import crh3_lateral_car
-from fetrack.vehicle.profiles import rail_60e1, s1002_wheel
+from fetrack.vehicle.profiles import conical_wheel, rail_60e1, s1002_wheel
 from fetrack.vehicle.wheel_rail import WheelRailTable
 
 G = 9.81
@@ -267,3 +268,24 @@ def test_coupled_pair_statics_on_the_flexible_track(verification: VerificationRe
         measured_error=abs(got - p_ref) / abs(p_ref),
         tolerance=1e-5,
     )
+
+
+def test_cached_table_is_the_computed_one(tmp_path: Path) -> None:
+    geo = WheelsetGeometry(conical_wheel(0.05), rail_60e1())
+    fresh = WheelRailTable.from_geometry(geo, 7e4, n=41)
+    first = WheelRailTable.cached(geo, 7e4, tmp_path, n=41)
+    assert len(list(tmp_path.glob("wheel_rail_*.npz"))) == 1
+    again = WheelRailTable.cached(geo, 7e4, tmp_path, n=41)  # read back
+    for t in (first, again):
+        for name in ("y", "roll", "height", "eta", "radius", "angle"):
+            np.testing.assert_array_equal(getattr(t, name), getattr(fresh, name))
+        assert (t.hertz, t.f11, t.f22, t.reference_load) == (
+            fresh.hertz,
+            fresh.f11,
+            fresh.f22,
+            fresh.reference_load,
+        )
+    # another load is another table
+    other = WheelRailTable.cached(geo, 8e4, tmp_path, n=41)
+    assert other.hertz != fresh.hertz or other.f22 != fresh.f22
+    assert len(list(tmp_path.glob("wheel_rail_*.npz"))) == 2

@@ -17,8 +17,9 @@ Recorded for ``summary.json`` (``info["lateral_car"]``, :func:`~fetrack.run.late
 criteria_summary`): the maxima of L/V, ΔV/V, the wheel–rail lateral and vertical forces
 against seed 002's limits, the rails' lateral displacement and twist under the wheels and the
 carbody's lateral acceleration, over the consist and (``cars``, with more than one) per
-car. Track probes work as in every run; the vertical vehicle's
-probe quantities (``wheel_force`` …) are refused (their wheels are the 10-DOF car's).
+car, leaving out the wheels within :data:`END_MARGIN` of the rails' ends. Track probes work
+as in every run; the vertical vehicle's probe quantities (``wheel_force`` …) are refused
+(their wheels are the 10-DOF car's).
 """
 
 from __future__ import annotations
@@ -58,6 +59,11 @@ from fetrack.vehicle.wheel_rail import WheelRailTable
 __all__ = ["LateralSystem", "build_lateral_track_system"]
 
 FRICTION = 0.3
+
+END_MARGIN = 6.0
+"""Wheels closer than this (m) to an end of the rails are left out of the criteria: the free
+rail end is softer, in torsion most (``√(GJ/k_θ) ≈ 1`` m on the example's pads: ``e^{-6}`` of
+the end's effect remains at 6 m)."""
 """Wheel–rail friction coefficient of the SHE saturation (assumed: dry rail, typical)."""
 
 
@@ -103,6 +109,8 @@ class LateralSystem(SystemBase[LateralState]):
         load = integrator.weight / (8.0 * n_cars)
         self.wheels = WheelSet(names, ("left", "right") * 4 * n_cars, np.full(8 * n_cars, load))
         self._rows: dict[str, list[Any]] = {k: [] for k in LateralHistory.__dataclass_fields__}
+        rail_x = integrator.model.rail("left").x
+        self._ends = (float(rail_x[0]), float(rail_x[-1]))
 
     def step(self, state: LateralState, i: int, t: float) -> LateralState:
         """One step; the curve at each car's centre sets its curvature and cant first."""
@@ -126,14 +134,17 @@ class LateralSystem(SystemBase[LateralState]):
         meas = itg.rail_measures(state)
         rows = self._rows
         rows["time"].append(state.time)
-        rows["lateral"].append(f.lateral)
-        rows["vertical"].append(f.vertical)
-        rows["derailment"].append(idx.derailment)
-        rows["unloading"].append(idx.unloading)
-        rows["rail_lateral"].append(meas[..., 0])
-        rows["rail_twist"].append(meas[..., 2])
+        xw = itg.wheel_x(state.time)
+        inside = (xw >= self._ends[0] + END_MARGIN) & (xw <= self._ends[1] - END_MARGIN)
+        keep = inside[:, None]
+        rows["lateral"].append(np.where(keep, f.lateral, 0.0))
+        rows["vertical"].append(np.where(keep, f.vertical, 0.0))
+        rows["derailment"].append(np.where(keep, idx.derailment, 0.0))
+        rows["unloading"].append(np.where(inside, idx.unloading, 0.0))
+        rows["rail_lateral"].append(np.where(keep, meas[..., 0], 0.0))
+        rows["rail_twist"].append(np.where(keep, meas[..., 2], 0.0))
         rows["carbody_lateral_acceleration"].append(state.car.a[0::N_DOF].copy())
-        x = np.repeat(itg.wheel_x(state.time), 2)
+        x = np.repeat(xw, 2)
         normal = f.normal.ravel()
         approach = (normal / itg.runs[0].table.hertz) ** (2.0 / 3.0)
         return Observation(t, self.probes.evaluate(state), track_fields(state), x, normal, approach)
@@ -152,6 +163,7 @@ class LateralSystem(SystemBase[LateralState]):
         n_cars = self.integrator.consist.n_cars
         axle = self.integrator.weight / (4.0 * n_cars)
         info: dict[str, Any] = criteria_summary(history, axle)
+        info["end_margin_m"] = END_MARGIN
         if n_cars > 1:
             info["cars"] = [criteria_summary(_car_history(history, j), axle) for j in range(n_cars)]
         return {"lateral_car": info}
