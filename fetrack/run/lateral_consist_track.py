@@ -155,7 +155,7 @@ class LateralConsistTrack:
             CsrOperator(sp.csr_matrix(consist.damping)),
             newmark.dt,
         )
-        self._solve = newmark.solve_effective
+        self._solve: Callable[[FloatArray], FloatArray] = newmark.solve_effective
         perm, bw = bandwidth_permutation(newmark.effective_matrix)
         if bw <= MAX_BANDWIDTH:
             self._solve = BandedFactor(newmark.effective_matrix, perm).solve
@@ -289,13 +289,13 @@ class LateralConsistTrack:
             f, load = self._law_numpy(ws, wv, meas, rate)
             if rate_factor is None:
                 return _Contact(f, load, None)
-            jac = np.empty((m, 6, 6))
+            jac_np = np.empty((m, 6, 6))
             for j in range(6):
                 mp, rp = meas.copy(), rate.copy()
                 mp[:, j // 3, j % 3] += _FD
                 rp[:, j // 3, j % 3] += rate_factor * _FD
-                jac[:, :, j] = (self._law_numpy(ws, wv, mp, rp)[1] - load).reshape(m, 6) / _FD
-            return _Contact(f, load, jac)
+                jac_np[:, :, j] = (self._law_numpy(ws, wv, mp, rp)[1] - load).reshape(m, 6) / _FD
+            return _Contact(f, load, jac_np)
         out = np.empty((m, 6, 6))
         args = (self._tab, self._y0, self._h, self._consts, ws, wv, self._kappa)
         mm = np.ascontiguousarray(meas, dtype=np.float64)
@@ -381,7 +381,8 @@ class LateralConsistTrack:
 
     def _load(self, dofs: IntArray, coef: FloatArray, rr: FloatArray) -> FloatArray:
         weights = (coef * rr[:, None]).ravel()
-        return np.bincount(dofs.ravel(), weights=weights, minlength=self.track.n)
+        out = np.bincount(dofs.ravel(), weights=weights, minlength=self.track.n)
+        return np.asarray(out, dtype=np.float64)
 
     def car_force(self, wheels: WheelRailForces) -> FloatArray:
         """``(35 N,)`` external force on the cars: gravity, centrifugal, the curve's prestress

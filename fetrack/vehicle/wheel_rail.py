@@ -166,9 +166,12 @@ class WheelRailTable:
         path = folder / f"wheel_rail_{digest.hexdigest()[:24]}.npz"
         try:
             with np.load(path) as data:
-                arrays = {k: np.array(data[k]) for k in _TABLE_ARRAYS}
-                consts = data["constants"]
-            return cls(**arrays, **dict(zip(_TABLE_CONSTANTS, map(float, consts), strict=True)))
+                arrays = [np.array(data[k], dtype=np.float64) for k in _TABLE_ARRAYS]
+                c = [float(v) for v in data["constants"]]
+            if len(c) != len(_TABLE_CONSTANTS):
+                raise ValueError("a cached table of another layout")
+            y, roll, height, eta, radius, angle = arrays
+            return cls(y, roll, height, eta, radius, angle, c[0], c[1], c[2], c[3], c[4])
         except (OSError, KeyError, ValueError):
             pass
         table = cls.from_geometry(geometry, reference_load, **options)  # type: ignore[arg-type]
