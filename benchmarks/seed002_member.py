@@ -131,7 +131,10 @@ def main() -> int:
     parser.add_argument("--per-step", action="store_true", help="also the one-car step costs")
     parser.add_argument("--t-end", type=float, help="shorter run (s)")
     parser.add_argument("--step-check", action="store_true", help="the step-size check only")
+    parser.add_argument("--quick", action="store_true", help="smoke test: the first 0.02 s")
     args = parser.parse_args()
+    if args.quick:
+        args.t_end, args.per_step = 0.02, False
     report: dict[str, Any] = {
         "benchmark": "seed002_member",
         "case": str(CASE.relative_to(ROOT)),

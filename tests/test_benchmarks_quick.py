@@ -59,6 +59,7 @@ SCRIPTS: dict[str, list[str]] = {
     "linsolve_solve_phase.py": ["--quick", "--json", "{tmp}/linsolve.json"],
     "plot_reference_studies.py": ["--quick", "{tmp}/figures"],
     "seed000_member.py": ["--quick", "--json", "{tmp}/member.json"],
+    "seed002_member.py": ["--quick", "--json", "{tmp}/seed002_member.json"],
     "seed003_member.py": ["--quick", "--no-baseline", "--json", "{tmp}/seed003_member.json"],
     "seed004_gap.py": ["table", "--quick", "{tmp}/figures"],
 }
