@@ -85,6 +85,7 @@ SCRIPTS: dict[str, list[str]] = {
         "--json",
         "{tmp}/s1.json",
     ],
+    "seed002_member.py": ["--quick", "--json", "{tmp}/seed002_member.json"],
     "seed003_member.py": ["--quick", "--no-baseline", "--json", "{tmp}/seed003_member.json"],
     "seed004_gap.py": ["table", "--quick", "{tmp}/figures"],
     "subcycle_bound.py": ["--quick", "--json", "{tmp}/subcycle.json"],
