@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import re
 import subprocess
 import sys
@@ -148,3 +149,13 @@ def test_interrupted_run_keeps_what_it_computed(tmp_path: Path, monkeypatch):
     assert "step 100" in summary["message"]
     with (tmp_path / "probes.csv").open() as fh:
         assert sum(1 for _ in fh) == 1 + 101  # header, t = 0 and 100 steps
+
+
+def test_cli_lets_idle_openmp_threads_sleep(monkeypatch: pytest.MonkeyPatch):
+    """The CLI asks OpenMP threads to sleep when idle, and a user's own setting wins."""
+    monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
+    assert cli.main(["check", "no-such-case.toml"]) == 2
+    assert os.environ["OMP_WAIT_POLICY"] == "PASSIVE"
+    monkeypatch.setenv("OMP_WAIT_POLICY", "ACTIVE")
+    assert cli.main(["check", "no-such-case.toml"]) == 2
+    assert os.environ["OMP_WAIT_POLICY"] == "ACTIVE"

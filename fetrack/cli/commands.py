@@ -10,6 +10,7 @@ them, so that scripts do not take absurd numbers for results.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -508,7 +509,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status."""
+    """Entry point; returns the exit status.
+
+    Sets ``OMP_WAIT_POLICY=PASSIVE`` unless the environment sets it: an OpenMP thread left
+    spinning after each parallel kernel takes the core that the next step needs whenever the
+    machine runs anything else (benchmarks/RESULTS.md: 5–7x the wall time per step of the quick
+    reference case at load 4). Sweep workers inherit it.
+    """
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
