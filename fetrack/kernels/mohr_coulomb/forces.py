@@ -1,0 +1,249 @@
+"""The state of Mohr–Coulomb hexahedra in an explicit run: :class:`PlasticHexForces`.
+
+:class:`PlasticHexForces` keeps the stresses of the 8 Gauss points of every cell and the
+displacement they belong to. :meth:`PlasticHexForces.forces` evaluates the trial state of a
+displacement ``u`` from the committed one (strain increment ``B (u − u_committed)``) without
+changing it, :meth:`PlasticHexForces.commit` accepts the last trial, and
+:meth:`PlasticHexForces.apply` does both: an explicit integrator calls it once per step, so it
+is the ``apply(u)`` of the operator protocol of :mod:`fetrack.integrators.zhai` with the
+stiffness replaced by the internal force. Cells are processed in the race-free colour blocks of
+:func:`fetrack.kernels.colouring.colour_cells`, so the forces do not depend on the thread count.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from fetrack.kernels.colouring import auto_colouring, colour_cells
+from fetrack.kernels.mohr_coulomb.cell import hex8_gauss_geometry, hex_forces, hex_forces_serial
+
+
+class PlasticHexForces:
+    """Internal forces of 8-node hexahedra of elastic–perfectly-plastic Mohr–Coulomb material.
+
+    Parameters
+    ----------
+    cells
+        ``(m, 8)`` node indices, VTK order.
+    n_nodes
+        Number of nodes; vectors are ``3 n_nodes`` long (node-major, as :mod:`fetrack.kernels`).
+    coords
+        ``(m, 8, 3)`` node coordinates of each cell, m.
+    constants
+        ``(m, 6)`` material constants per cell
+        (:func:`fetrack.elements.mohr_coulomb.mc_constants`).
+    initial_stress
+        ``(m, 6)`` or ``(m, 8, 6)`` stress at ``u = 0`` (e.g. geostatic), Pa; default zero.
+    block_size
+        Cells per colour block (``None``: :func:`auto_colouring`).
+    bbar
+        Hughes' B-bar: each Gauss point's volumetric strain is the cell's mean (selective
+        integration of the volumetric part), which removes the volumetric locking of the
+        fully integrated hexahedron under nearly isochoric plastic flow. Default ``False``:
+        the full integration of the linear kernel, so that an elastic cell gives the linear
+        stiffness ``K u`` exactly (the c → ∞ limit of a run).
+
+    Notes
+    -----
+    Memory ~ 1.1 kB per cell (two stress sets, plastic strain, weights) plus 1.5 kB per
+    distinct geometry.
+    """
+
+    uses_numba_threads = True
+
+    def __init__(
+        self,
+        cells: ArrayLike,
+        n_nodes: int,
+        coords: ArrayLike,
+        constants: ArrayLike,
+        initial_stress: ArrayLike | None = None,
+        *,
+        block_size: int | None = None,
+        bbar: bool = False,
+    ) -> None:
+        self.bbar = bool(bbar)
+        c = np.asarray(cells, dtype=np.int64)
+        if c.ndim != 2 or c.shape[1] != 8:
+            raise ValueError(f"cells must have shape (m, 8), got {c.shape}")
+        m = c.shape[0]
+        if c.size and (c.min() < 0 or c.max() >= n_nodes):
+            raise ValueError("cells reference nodes outside 0..n_nodes-1")
+        X = np.asarray(coords, dtype=np.float64)
+        if X.shape != (m, 8, 3):
+            raise ValueError(f"coords must have shape ({m}, 8, 3), got {X.shape}")
+        K = np.ascontiguousarray(constants, dtype=np.float64)
+        if K.shape != (m, 6):
+            raise ValueError(f"constants must have shape ({m}, 6), got {K.shape}")
+        s0 = np.zeros((m, 8, 6))
+        if initial_stress is not None:
+            s = np.asarray(initial_stress, dtype=np.float64)
+            if s.shape == (m, 6):
+                s0[:] = s[:, None, :]
+            elif s.shape == (m, 8, 6):
+                s0[:] = s
+            else:
+                raise ValueError(f"initial_stress must be ({m}, 6) or ({m}, 8, 6), got {s.shape}")
+        colouring = (
+            auto_colouring(c, n_nodes)
+            if block_size is None
+            else colour_cells(c, n_nodes, block_size)
+        )
+        order = colouring.order
+        grads, wdet, geo = hex8_gauss_geometry(X)
+        self._n_nodes = int(n_nodes)
+        self._order = order
+        self._colouring = colouring
+        self._cells = np.ascontiguousarray(c[order], dtype=np.int32)
+        self._grads = grads
+        self._geo = np.ascontiguousarray(geo[order], dtype=np.int32)
+        self._wdet = np.ascontiguousarray(wdet[order])
+        self._consts = np.ascontiguousarray(K[order])
+        self._stress = np.ascontiguousarray(s0[order])
+        self._trial = self._stress.copy()
+        self._eq = np.zeros((m, 8))
+        self._deq = np.zeros((m, 8))
+        self._work = np.zeros(m)
+        self._dwork = np.zeros(m)
+        self._u = np.zeros(3 * self._n_nodes)
+        self._u_trial: NDArray[np.float64] | None = None
+        self._position = np.empty(m, dtype=np.int64)
+        self._position[order] = np.arange(m)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(3 n_nodes, 3 n_nodes)`` (the operator protocol's size)."""
+        n = 3 * self._n_nodes
+        return (n, n)
+
+    @property
+    def n_cells(self) -> int:
+        """Number of cells ``m``."""
+        return int(self._cells.shape[0])
+
+    def _original(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
+        out = np.empty_like(a)
+        out[self._order] = a
+        return out
+
+    @property
+    def stress(self) -> NDArray[np.float64]:
+        """``(m, 8, 6)`` committed Gauss-point stresses, Pa (the caller's cell order)."""
+        return self._original(self._stress)
+
+    def cell_stress(self, cell: int) -> NDArray[np.float64]:
+        """``(8, 6)`` committed Gauss-point stresses of one cell (the caller's index), Pa."""
+        return self._stress[self._position[cell]].copy()
+
+    @property
+    def equivalent_plastic_strain(self) -> NDArray[np.float64]:
+        """``(m, 8)`` accumulated equivalent plastic strain ``Σ √(2/3 Δεp:Δεp)``."""
+        return self._original(self._eq)
+
+    @property
+    def plastic_work(self) -> NDArray[np.float64]:
+        """``(m,)`` accumulated plastic work ``Σ_steps Σ_g σ:Δεp w det J`` per cell, J."""
+        return self._original(self._work)
+
+    @property
+    def last_plastic_work(self) -> NDArray[np.float64]:
+        """``(m,)`` plastic work of the last evaluated increment per cell, J."""
+        return self._original(self._dwork)
+
+    def forces(
+        self, u: ArrayLike, out: NDArray[np.float64] | None = None, *, accumulate: bool = False
+    ) -> NDArray[np.float64]:
+        """Trial internal forces ``f_int(u)`` from the committed state (not committed).
+
+        Parameters
+        ----------
+        u
+            ``(3 n_nodes,)`` displacements, m.
+        out
+            Optional contiguous float64 ``(3 n_nodes,)`` output.
+        accumulate
+            Add to ``out`` instead of overwriting it.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(3 n_nodes,)`` forces, N.
+        """
+        n = self.shape[0]
+        uu = np.ascontiguousarray(np.asarray(u, dtype=np.float64))
+        if uu.shape != (n,):
+            raise ValueError(f"u must have shape ({n},), got {uu.shape}")
+        if out is None:
+            if accumulate:
+                raise ValueError("accumulate=True needs an out array")
+            out = np.empty(n)
+        elif out.shape != (n,) or out.dtype != np.float64 or not out.flags.c_contiguous:
+            raise ValueError("out must be a contiguous float64 array of the operator's size")
+        c = self._colouring
+        kernel = hex_forces_serial if c.n_blocks <= 1 else hex_forces
+        kernel(
+            uu,
+            self._u,
+            self._cells,
+            self._grads,
+            self._geo,
+            self._wdet,
+            self._consts,
+            self._stress,
+            self._trial,
+            self._deq,
+            self._dwork,
+            c.block_ptr,
+            c.colour_ptr,
+            out,
+            not accumulate,
+            self.bbar,
+        )
+        self._u_trial = uu.copy()
+        return out
+
+    def commit(self) -> None:
+        """Accept the state of the last :meth:`forces` call."""
+        if self._u_trial is None:
+            raise RuntimeError("commit() needs a forces() call first")
+        self._stress, self._trial = self._trial, self._stress
+        self._eq += self._deq
+        self._work += self._dwork
+        self._u = self._u_trial
+        self._u_trial = None
+
+    def apply(
+        self, u: ArrayLike, out: NDArray[np.float64] | None = None, *, accumulate: bool = False
+    ) -> NDArray[np.float64]:
+        """:meth:`forces` then :meth:`commit` (one call per explicit step)."""
+        r = self.forces(u, out, accumulate=accumulate)
+        self.commit()
+        return r
+
+    def checkpoint_state(self) -> dict[str, Any]:
+        """The committed state (stresses, accumulated ``ε̄p`` and work, the displacement they
+        belong to), in the kernel's own cell order: a resumed run repeats the arithmetic."""
+        return {
+            "stress": self._stress.copy(),
+            "eq": self._eq.copy(),
+            "work": self._work.copy(),
+            "u": self._u.copy(),
+        }
+
+    def restore_checkpoint_state(self, state: dict[str, Any]) -> None:
+        """Take back what :meth:`checkpoint_state` saved (same cells, same constructor)."""
+        stress = np.ascontiguousarray(state["stress"], dtype=np.float64)
+        if stress.shape != self._stress.shape:
+            raise ValueError(
+                f"checkpoint of {stress.shape[0]} Mohr–Coulomb cells, operator has "
+                f"{self._stress.shape[0]}"
+            )
+        self._stress = stress
+        self._trial = stress.copy()
+        self._eq = np.array(state["eq"], dtype=np.float64)
+        self._work = np.array(state["work"], dtype=np.float64)
+        self._u = np.array(state["u"], dtype=np.float64)
+        self._u_trial = None
