@@ -500,3 +500,86 @@ def test_stress_update_kernel_matches_numpy_at_repeated_principal_stresses() -> 
     np.testing.assert_array_equal(plastic, ref.plastic)
     np.testing.assert_allclose(s1, ref.stress, rtol=0, atol=1e-10 * np.abs(ref.stress).max())
     np.testing.assert_allclose(ep, ref.plastic_strain, rtol=0, atol=1e-10 * np.abs(ep).max())
+
+
+def _moving_bowl_run(
+    bbar: bool, lazy: bool, steps: int, checkpoint_at: int | None = None
+) -> tuple[PlasticHexForces, list[np.ndarray], list[int]]:
+    """A settlement bowl travelling along a geostatically stressed box (c = 3 kPa, φ = 32°):
+    cells yield under it, unload behind it and stay elastic ahead of it. Returns the operator,
+    the force of every step and the number of fully updated cells per step; with
+    ``checkpoint_at`` the state is saved there and restored into a new operator."""
+    nodes, cells = _box(8, 4, 5, h=0.3)
+    m, n = cells.shape[0], nodes.shape[0]
+    X = nodes[cells]
+    C = np.tile(MohrCoulomb(8e7, 0.2, 3e3, 32.0, 10.0).constants(), (m, 1))
+    s0 = geostatic_stress(X[:, :, 2].mean(axis=1), 1.5, [-0.1], [18e3], [0.5])
+
+    def make() -> PlasticHexForces:
+        return PlasticHexForces(cells, n, X, C, s0, block_size=20, lazy=lazy, bbar=bbar)
+
+    op = make()
+    rng = np.random.default_rng(0)
+    x, z = nodes[:, 0], nodes[:, 2]
+    forces, updated = [], []
+    for s in range(steps):
+        xc = 2.4 * s / steps
+        amp = 2e-4 * np.exp(-(((x - xc) / 0.5) ** 2)) * (z / 1.5)
+        u = np.zeros(3 * n)
+        u[2::3] = -amp
+        u[0::3] = 0.3 * amp * np.sign(x - xc)
+        u += rng.normal(0, 1e-8, 3 * n)
+        forces.append(op.apply(u).copy())
+        updated.append(op.last_updated_cells)
+        if s == checkpoint_at:
+            state = op.checkpoint_state()
+            op = make()
+            op.restore_checkpoint_state(state)
+    return op, forces, updated
+
+
+@pytest.mark.parametrize("bbar", [False, True])
+def test_lazy_elastic_cells_equal_the_full_update(bbar: bool) -> None:
+    """Cells that skip their update while certainly elastic (``lazy``, the default) give the
+    forces, stresses, plastic strains and work of updating every cell every step, to
+    round-off, along a path that loads, yields and unloads; most cell-steps skip."""
+    steps = 160
+    ref, f_ref, _ = _moving_bowl_run(bbar, False, steps)
+    got, f_got, updated = _moving_bowl_run(bbar, True, steps, checkpoint_at=steps // 2)
+    scale = max(np.abs(f).max() for f in f_ref)
+    for a, b in zip(f_got, f_ref, strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * scale)
+    s = ref.stress
+    np.testing.assert_allclose(got.stress, s, rtol=0, atol=1e-12 * np.abs(s).max())
+    eq = ref.equivalent_plastic_strain
+    assert 0.5 < np.mean(eq.max(axis=1) > 0) < 0.95  # yielded under the bowl, not everywhere
+    np.testing.assert_allclose(got.equivalent_plastic_strain, eq, rtol=0, atol=1e-12 * eq.max())
+    np.testing.assert_allclose(got.plastic_work, ref.plastic_work, rtol=1e-10, atol=1e-12)
+    assert np.mean(updated[10:]) < 0.7 * ref.n_cells  # the skip is exercised
+
+
+def test_closed_form_eigenprojections_match_lapack() -> None:
+    # spectral_projections (the return's fast path for distinct principal stresses) against
+    # LAPACK: eigenvalues, Σ σ_i P_i = T, and P_i = v_i v_iᵀ; refused at near-repeated roots
+    from fetrack.kernels.mohr_coulomb.eigen import spectral_projections
+
+    rng = np.random.default_rng(13)
+    S = rng.normal(0, 1e5, (400, 6)) + rng.normal(0, 1e5, (400, 1)) * [1, 1, 1, 0, 0, 0]
+    w, P = np.empty(3), np.empty((3, 6))
+    taken = 0
+    for s in S:
+        A = np.array([[s[0], s[5], s[4]], [s[5], s[1], s[3]], [s[4], s[3], s[2]]])
+        lw, lv = np.linalg.eigh(A)
+        lw, lv = lw[::-1], lv[:, ::-1]
+        if not spectral_projections(s, w, P):
+            assert min(lw[0] - lw[1], lw[1] - lw[2]) < 0.02 * (lw[0] - lw[2])
+            continue
+        taken += 1
+        scale = np.abs(A).max()
+        np.testing.assert_allclose(w, lw, rtol=0, atol=1e-13 * scale)
+        for i in range(3):
+            ref = np.outer(lv[:, i], lv[:, i])
+            voigt = [ref[0, 0], ref[1, 1], ref[2, 2], ref[1, 2], ref[0, 2], ref[0, 1]]
+            np.testing.assert_allclose(P[i], voigt, rtol=0, atol=1e-11)
+    assert taken > 300
+    assert not spectral_projections(np.array([-1e5, -1e5, -3e5, 0.0, 0.0, 0.0]), w, P)

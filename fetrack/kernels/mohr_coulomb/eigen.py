@@ -74,3 +74,57 @@ def eigh3(T: NDArray[np.float64], w: NDArray[np.float64], V: NDArray[np.float64]
     for k in range(3):
         a, b, c = V[k, i0], V[k, i1], V[k, i2]
         V[k, 0], V[k, 1], V[k, 2] = a, b, c
+
+
+#: Smallest gap between principal stresses, relative to the deviator's radius ``2√(J2/3)``,
+#: for the closed-form eigenprojections of :func:`spectral_projections` (their round-off grows
+#: as ε/gap²: ~1e-12 here); closer roots take :func:`eigh3`.
+PROJECTION_GAP = 1e-2
+
+
+@numba.njit(**JIT)
+def spectral_projections(
+    t: NDArray[np.float64], w: NDArray[np.float64], P: NDArray[np.float64]
+) -> bool:
+    """Principal stresses and eigenprojections of a Voigt stress ``t (6,)`` in closed form.
+
+    Writes ``σ1 ≥ σ2 ≥ σ3`` to ``w (3,)`` (the trigonometric solution of the deviator's cubic)
+    and the eigenprojections ``P_i = Π_{j≠i} (T − σ_j 1)/(σ_i − σ_j)`` (Sylvester's formula;
+    ``T = Σ σ_i P_i``) as Voigt rows ``(xx, yy, zz, yz, xz, xy)`` to ``P (3, 6)``. Returns
+    ``False`` (outputs meaningless) when two roots are closer than :data:`PROJECTION_GAP` of
+    the radius, where the closed form loses accuracy: the caller then takes :func:`eigh3`.
+    """
+    p = (t[0] + t[1] + t[2]) / 3.0
+    sx, sy, sz = t[0] - p, t[1] - p, t[2] - p
+    j2 = 0.5 * (sx * sx + sy * sy + sz * sz) + t[3] * t[3] + t[4] * t[4] + t[5] * t[5]
+    scale = max(abs(t[0]), abs(t[1]), abs(t[2]), abs(t[3]), abs(t[4]), abs(t[5]))
+    if not j2 > 1e-12 * scale * scale:
+        return False
+    j3 = (
+        sx * (sy * sz - t[3] * t[3])
+        - t[5] * (t[5] * sz - t[3] * t[4])
+        + t[4] * (t[5] * t[3] - sy * t[4])
+    )
+    r = 2.0 * math.sqrt(j2 / 3.0)
+    x = 1.5 * math.sqrt(3.0) * j3 / (j2 * math.sqrt(j2))
+    x = min(1.0, max(-1.0, x))
+    theta = math.acos(x) / 3.0
+    w[0] = p + r * math.cos(theta)
+    w[1] = p + r * math.cos(theta - 2.0 * math.pi / 3.0)
+    w[2] = p + r * math.cos(theta + 2.0 * math.pi / 3.0)
+    if w[0] - w[1] < PROJECTION_GAP * r or w[1] - w[2] < PROJECTION_GAP * r:
+        return False
+    for i in range(3):
+        j, k = (1, 2) if i == 0 else ((0, 2) if i == 1 else (0, 1))
+        # (T − σ_j)(T − σ_k) with a = T − σ_j 1, b = T − σ_k 1 (symmetric, commuting)
+        a0, a1, a2 = t[0] - w[j], t[1] - w[j], t[2] - w[j]
+        b0, b1, b2 = t[0] - w[k], t[1] - w[k], t[2] - w[k]
+        yz, xz, xy = t[3], t[4], t[5]
+        d = 1.0 / ((w[i] - w[j]) * (w[i] - w[k]))
+        P[i, 0] = (a0 * b0 + xy * xy + xz * xz) * d
+        P[i, 1] = (xy * xy + a1 * b1 + yz * yz) * d
+        P[i, 2] = (xz * xz + yz * yz + a2 * b2) * d
+        P[i, 3] = (xy * xz + a1 * yz + yz * b2) * d
+        P[i, 4] = (a0 * xz + xy * yz + xz * b2) * d
+        P[i, 5] = (a0 * xy + xy * b1 + xz * yz) * d
+    return True

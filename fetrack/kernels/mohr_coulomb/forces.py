@@ -18,7 +18,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from fetrack.kernels.colouring import auto_colouring, colour_cells
-from fetrack.kernels.mohr_coulomb.cell import hex8_gauss_geometry, hex_forces, hex_forces_serial
+from fetrack.kernels.csr import ParallelCsrOperator
+from fetrack.kernels.hex_operator import HexStiffnessOperator, make_stiffness_operator
+from fetrack.kernels.mohr_coulomb.bounds import gauss_stiffness, stress_bound
+from fetrack.kernels.mohr_coulomb.cell import (
+    commit_cells,
+    current_stress,
+    hex8_gauss_geometry,
+    hex_forces,
+    hex_forces_serial,
+)
 
 
 class PlasticHexForces:
@@ -45,11 +54,24 @@ class PlasticHexForces:
         fully integrated hexahedron under nearly isochoric plastic flow. Default ``False``:
         the full integration of the linear kernel, so that an elastic cell gives the linear
         stiffness ``K u`` exactly (the c → ∞ limit of a run).
+    lazy
+        Let a cell that is certainly elastic skip its stress update (default): after each
+        full update a cell keeps its nodal displacements ``u_ref``, ``f_e − K_e u_e`` there and
+        an allowance, its Gauss points' smallest elastic margin over the bound ``L_e`` of
+        :func:`~fetrack.kernels.mohr_coulomb.bounds.stress_bound`. While
+        ``‖Δu_e − t̄‖ < allowance`` (``Δu_e = u_e − u_ref``; :mod:`~.bounds`) every path since
+        ``u_ref`` stayed elastic, so ``f_e = K_e u_e + (f_e − K_e u_e)|_ref`` exactly: the
+        stiffness part is the matrix-free product :attr:`elastic_operator`, and the cell adds
+        its stored vector. Beyond it the cell takes the stress update from its stresses at
+        ``u_ref`` with the strain ``B Δu_e`` — in the elastic range the sum of the per-step
+        increments, so the results equal those of ``lazy=False`` (every cell updated every
+        call, from the last committed state) to round-off.
 
     Notes
     -----
-    Memory ~ 1.1 kB per cell (two stress sets, plastic strain, weights) plus 1.5 kB per
-    distinct geometry.
+    Memory ~ 2 kB per cell (two stress sets, reference displacements and forces, plastic
+    strain, weights) plus 1.5 kB per distinct geometry and, once :attr:`elastic_operator` is
+    used, 4.6 kB per distinct element matrix.
     """
 
     uses_numba_threads = True
@@ -64,8 +86,10 @@ class PlasticHexForces:
         *,
         block_size: int | None = None,
         bbar: bool = False,
+        lazy: bool = True,
     ) -> None:
         self.bbar = bool(bbar)
+        self.lazy = bool(lazy)
         c = np.asarray(cells, dtype=np.int64)
         if c.ndim != 2 or c.shape[1] != 8:
             raise ValueError(f"cells must have shape (m, 8), got {c.shape}")
@@ -97,13 +121,27 @@ class PlasticHexForces:
         self._n_nodes = int(n_nodes)
         self._order = order
         self._colouring = colouring
+        self._cells_caller = c
         self._cells = np.ascontiguousarray(c[order], dtype=np.int32)
         self._grads = grads
         self._geo = np.ascontiguousarray(geo[order], dtype=np.int32)
         self._wdet = np.ascontiguousarray(wdet[order])
         self._consts = np.ascontiguousarray(K[order])
-        self._stress = np.ascontiguousarray(s0[order])
-        self._trial = self._stress.copy()
+        self._lip = (
+            stress_bound(grads, self._wdet, self._geo.astype(np.int64), self._consts, self.bbar)
+            if self.lazy
+            else np.ones(m)
+        )
+        # committed and trial (stress, u_ref, f_e − K_e u_e at u_ref) of each cell
+        self._committed = (
+            np.ascontiguousarray(s0[order]),
+            np.zeros((m, 8, 3)),
+            np.zeros((m, 8, 3)),
+        )
+        self._trial = tuple(a.copy() for a in self._committed)
+        self._allow = np.full(m, -1.0)  # no cell skips before its first full update
+        self._allow_trial = self._allow.copy()
+        self._fresh = np.ones(m, dtype=bool)
         self._eq = np.zeros((m, 8))
         self._deq = np.zeros((m, 8))
         self._work = np.zeros(m)
@@ -112,6 +150,7 @@ class PlasticHexForces:
         self._u_trial: NDArray[np.float64] | None = None
         self._position = np.empty(m, dtype=np.int64)
         self._position[order] = np.arange(m)
+        self._elastic: HexStiffnessOperator | ParallelCsrOperator | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -124,19 +163,58 @@ class PlasticHexForces:
         """Number of cells ``m``."""
         return int(self._cells.shape[0])
 
+    @property
+    def elastic_operator(self) -> HexStiffnessOperator | ParallelCsrOperator:
+        """``K u`` of these cells with the element matrices the kernel integrates
+        (:func:`~fetrack.kernels.mohr_coulomb.bounds.gauss_stiffness`), built on first use."""
+        if self._elastic is None:
+            mats, index = gauss_stiffness(
+                self._grads, self._wdet, self._geo.astype(np.int64), self._consts, self.bbar
+            )
+            caller_index = np.empty_like(index)
+            caller_index[self._order] = index
+            self._elastic = make_stiffness_operator(
+                self._cells_caller, self._n_nodes, mats, caller_index
+            )
+        return self._elastic
+
+    @property
+    def last_updated_cells(self) -> int:
+        """Cells that took the full stress update in the last :meth:`forces` (the rest
+        skipped it, being certainly elastic)."""
+        return int(np.count_nonzero(self._fresh))
+
     def _original(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
         out = np.empty_like(a)
         out[self._order] = a
         return out
 
+    def _current_stress(self, select: NDArray[np.int64]) -> NDArray[np.float64]:
+        out = np.empty((select.size, 8, 6))
+        stress0, uref0, _ = self._committed
+        current_stress(
+            self._u,
+            self._cells,
+            self._grads,
+            self._geo,
+            self._wdet,
+            self._consts,
+            stress0,
+            uref0,
+            np.ascontiguousarray(select, dtype=np.int64),
+            self.bbar,
+            out,
+        )
+        return out
+
     @property
     def stress(self) -> NDArray[np.float64]:
         """``(m, 8, 6)`` committed Gauss-point stresses, Pa (the caller's cell order)."""
-        return self._original(self._stress)
+        return self._original(self._current_stress(np.arange(self.n_cells)))
 
     def cell_stress(self, cell: int) -> NDArray[np.float64]:
         """``(8, 6)`` committed Gauss-point stresses of one cell (the caller's index), Pa."""
-        return self._stress[self._position[cell]].copy()
+        return self._current_stress(np.array([self._position[cell]]))[0]
 
     @property
     def equivalent_plastic_strain(self) -> NDArray[np.float64]:
@@ -152,6 +230,51 @@ class PlasticHexForces:
     def last_plastic_work(self) -> NDArray[np.float64]:
         """``(m,)`` plastic work of the last evaluated increment per cell, J."""
         return self._original(self._dwork)
+
+    def _run(
+        self,
+        u: ArrayLike,
+        out: NDArray[np.float64] | None,
+        accumulate: bool,
+        residual: bool,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        n = self.shape[0]
+        uu = np.ascontiguousarray(np.asarray(u, dtype=np.float64))
+        if uu.shape != (n,):
+            raise ValueError(f"u must have shape ({n},), got {uu.shape}")
+        if out is None:
+            if accumulate:
+                raise ValueError("accumulate=True needs an out array")
+            out = np.empty(n)
+        elif out.shape != (n,) or out.dtype != np.float64 or not out.flags.c_contiguous:
+            raise ValueError("out must be a contiguous float64 array of the operator's size")
+        c = self._colouring
+        kernel = hex_forces_serial if c.n_blocks <= 1 else hex_forces
+        kernel(
+            uu,
+            self._cells,
+            self._grads,
+            self._geo,
+            self._wdet,
+            self._consts,
+            self._lip,
+            self._committed,
+            self._trial,
+            self._allow,
+            self._allow_trial,
+            self._fresh,
+            self._deq,
+            self._dwork,
+            c.block_ptr,
+            c.colour_ptr,
+            out,
+            not accumulate,
+            self.bbar,
+            self.lazy,
+            residual,
+        )
+        self._u_trial = uu.copy()
+        return out, uu
 
     def forces(
         self, u: ArrayLike, out: NDArray[np.float64] | None = None, *, accumulate: bool = False
@@ -172,46 +295,43 @@ class PlasticHexForces:
         numpy.ndarray
             ``(3 n_nodes,)`` forces, N.
         """
-        n = self.shape[0]
-        uu = np.ascontiguousarray(np.asarray(u, dtype=np.float64))
-        if uu.shape != (n,):
-            raise ValueError(f"u must have shape ({n},), got {uu.shape}")
-        if out is None:
-            if accumulate:
-                raise ValueError("accumulate=True needs an out array")
-            out = np.empty(n)
-        elif out.shape != (n,) or out.dtype != np.float64 or not out.flags.c_contiguous:
-            raise ValueError("out must be a contiguous float64 array of the operator's size")
-        c = self._colouring
-        kernel = hex_forces_serial if c.n_blocks <= 1 else hex_forces
-        kernel(
-            uu,
-            self._u,
-            self._cells,
-            self._grads,
-            self._geo,
-            self._wdet,
-            self._consts,
-            self._stress,
-            self._trial,
-            self._deq,
-            self._dwork,
-            c.block_ptr,
-            c.colour_ptr,
-            out,
-            not accumulate,
-            self.bbar,
-        )
-        self._u_trial = uu.copy()
-        return out
+        if self.lazy and bool(np.any(self._allow > 0.0)):
+            r, uu = self._run(u, out, accumulate, residual=True)
+            self.elastic_operator.apply(uu, out=r, accumulate=True)
+            return r
+        return self._run(u, out, accumulate, residual=False)[0]
+
+    def residual(
+        self, u: ArrayLike, out: NDArray[np.float64] | None = None, *, accumulate: bool = False
+    ) -> NDArray[np.float64]:
+        """Trial ``f_int(u) − K u`` (N; ``K`` of :attr:`elastic_operator`), not committed: the
+        part of :meth:`forces` beyond a caller's own product ``K u`` (needs ``lazy``)."""
+        if not self.lazy:
+            raise ValueError("residual() needs PlasticHexForces(..., lazy=True)")
+        return self._run(u, out, accumulate, residual=True)[0]
 
     def commit(self) -> None:
         """Accept the state of the last :meth:`forces` call."""
         if self._u_trial is None:
             raise RuntimeError("commit() needs a forces() call first")
-        self._stress, self._trial = self._trial, self._stress
-        self._eq += self._deq
-        self._work += self._dwork
+        if bool(np.all(self._fresh)):
+            # every cell was updated: the trial arrays are the new state whole
+            self._committed, self._trial = self._trial, self._committed
+            self._allow, self._allow_trial = self._allow_trial, self._allow
+            self._eq += self._deq
+            self._work += self._dwork
+        else:
+            commit_cells(
+                self._fresh,
+                self._committed,
+                self._trial,
+                self._allow,
+                self._allow_trial,
+                self._eq,
+                self._deq,
+                self._work,
+                self._dwork,
+            )
         self._u = self._u_trial
         self._u_trial = None
 
@@ -223,27 +343,56 @@ class PlasticHexForces:
         self.commit()
         return r
 
+    def apply_residual(
+        self, u: ArrayLike, out: NDArray[np.float64] | None = None, *, accumulate: bool = False
+    ) -> NDArray[np.float64]:
+        """:meth:`residual` then :meth:`commit`."""
+        r = self.residual(u, out, accumulate=accumulate)
+        self.commit()
+        return r
+
     def checkpoint_state(self) -> dict[str, Any]:
-        """The committed state (stresses, accumulated ``ε̄p`` and work, the displacement they
-        belong to), in the kernel's own cell order: a resumed run repeats the arithmetic."""
+        """The committed state (each cell's stresses, reference displacement and force and
+        allowance, the accumulated ``ε̄p`` and work, the displacement), in the kernel's own
+        cell order: a resumed run repeats the arithmetic."""
+        stress, uref, res = self._committed
         return {
-            "stress": self._stress.copy(),
+            "stress": stress.copy(),
+            "u_ref": uref.copy(),
+            "residual": res.copy(),
+            "allowance": self._allow.copy(),
             "eq": self._eq.copy(),
             "work": self._work.copy(),
             "u": self._u.copy(),
         }
 
     def restore_checkpoint_state(self, state: dict[str, Any]) -> None:
-        """Take back what :meth:`checkpoint_state` saved (same cells, same constructor)."""
+        """Take back what :meth:`checkpoint_state` saved (same cells, same constructor).
+
+        A state without the reference displacements (saved before cells could skip their
+        update) has every cell's stresses at ``u``: each takes the full update next.
+        """
         stress = np.ascontiguousarray(state["stress"], dtype=np.float64)
-        if stress.shape != self._stress.shape:
+        if stress.shape != self._committed[0].shape:
             raise ValueError(
                 f"checkpoint of {stress.shape[0]} Mohr–Coulomb cells, operator has "
-                f"{self._stress.shape[0]}"
+                f"{self._committed[0].shape[0]}"
             )
-        self._stress = stress
-        self._trial = stress.copy()
+        u = np.array(state["u"], dtype=np.float64)
+        m = stress.shape[0]
+        if "u_ref" in state:
+            uref = np.ascontiguousarray(state["u_ref"], dtype=np.float64)
+            res = np.ascontiguousarray(state["residual"], dtype=np.float64)
+            allow = np.array(state["allowance"], dtype=np.float64)
+        else:
+            uref = np.ascontiguousarray(u.reshape(-1, 3)[self._cells])
+            res = np.zeros((m, 8, 3))
+            allow = np.full(m, -1.0)
+        self._committed = (stress, uref, res)
+        self._trial = tuple(a.copy() for a in self._committed)
+        self._allow = allow
+        self._allow_trial = allow.copy()
         self._eq = np.array(state["eq"], dtype=np.float64)
         self._work = np.array(state["work"], dtype=np.float64)
-        self._u = np.array(state["u"], dtype=np.float64)
+        self._u = u
         self._u_trial = None

@@ -30,6 +30,16 @@ class NonlinearSoilOperator:
         The :class:`PlasticHexForces` of the Mohr–Coulomb cells.
     plastic_elastic
         The elastic stiffness operator of the same Mohr–Coulomb cells.
+
+    Notes
+    -----
+    With ``plastic.lazy`` the internal forces are taken as ``K_pl u + (f_int(u) − K_pl u)``:
+    the product over all plastic cells in the same pass as their damping (``K_pl (u + β v)``)
+    and the residual of :meth:`PlasticHexForces.residual`, which a certainly elastic cell adds
+    from store. That needs ``plastic_elastic`` to be the stiffness the kernel integrates
+    (2×2×2 Gauss points; the element matrices of :mod:`fetrack.elements.hex8` are, on
+    parallelepiped cells): a product of a test vector decides at construction, and on a
+    mismatch ``K_pl u`` is taken with :attr:`PlasticHexForces.elastic_operator` instead.
     """
 
     uses_numba_threads = True
@@ -42,6 +52,35 @@ class NonlinearSoilOperator:
         self.linear = linear
         self.plastic = plastic
         self.plastic_elastic = plastic_elastic
+        self._own_elastic: Any = None
+        if plastic.lazy:
+            own = plastic.elastic_operator
+            x = np.random.default_rng(0).uniform(-1.0, 1.0, plastic.shape[0])
+            ref = np.asarray(own.apply(x), dtype=np.float64)
+            got = np.asarray(plastic_elastic.apply(x), dtype=np.float64)
+            scale = float(np.max(np.abs(ref))) if ref.size else 0.0
+            if not np.allclose(got, ref, rtol=0.0, atol=1e-10 * scale):
+                self._own_elastic = own
+
+    def _plastic_forces(
+        self, u: ArrayLike, v: ArrayLike | None, beta: float, r: NDArray[np.float64]
+    ) -> None:
+        # r += f_int(u) (+ β K_pl v), committing the plastic state
+        if not self.plastic.lazy:
+            if v is not None:
+                self.plastic_elastic.apply_combined(None, v, beta, out=r, accumulate=True)
+            self.plastic.apply(u, r, accumulate=True)
+            return
+        if self._own_elastic is None:
+            if v is None:
+                self.plastic_elastic.apply(u, out=r, accumulate=True)
+            else:
+                self.plastic_elastic.apply_combined(u, v, beta, out=r, accumulate=True)
+        else:
+            if v is not None:
+                self.plastic_elastic.apply_combined(None, v, beta, out=r, accumulate=True)
+            self._own_elastic.apply(u, out=r, accumulate=True)
+        self.plastic.apply_residual(u, r, accumulate=True)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -64,7 +103,8 @@ class NonlinearSoilOperator:
         r = self._out(out, accumulate)
         if self.linear is not None:
             self.linear.apply(u, out=r, accumulate=True)
-        return self.plastic.apply(u, r, accumulate=True)
+        self._plastic_forces(u, None, 0.0, r)
+        return r
 
     def apply_combined(
         self,
@@ -85,9 +125,10 @@ class NonlinearSoilOperator:
         r = self._out(out, accumulate)
         if self.linear is not None:
             self.linear.apply_combined(u, v, beta, out=r, accumulate=True)
-        self.plastic_elastic.apply_combined(None, v, beta, out=r, accumulate=True)
-        if u is not None:
-            self.plastic.apply(u, r, accumulate=True)
+        if u is None:
+            self.plastic_elastic.apply_combined(None, v, beta, out=r, accumulate=True)
+        else:
+            self._plastic_forces(u, v, float(beta), r)
         return r
 
     def abs_row_sum(self, cell_weight: float | None = None) -> NDArray[np.float64]:

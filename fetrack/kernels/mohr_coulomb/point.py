@@ -15,37 +15,43 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fetrack.kernels._numba import JIT
-from fetrack.kernels.mohr_coulomb.eigen import eigh3
+from fetrack.kernels.mohr_coulomb.eigen import eigh3, spectral_projections
 from fetrack.kernels.mohr_coulomb.principal import principal_return_ws, scratch
 
 
 @numba.njit(**JIT)
-def clearly_elastic(t: NDArray[np.float64], c: NDArray[np.float64]) -> bool:
-    """Trial ``t (6,)`` is inside the surface by a margin, from closed-form eigenvalues.
+def elastic_margin(t: NDArray[np.float64], c: NDArray[np.float64], tight: bool) -> float:
+    """A lower bound of how far stress ``t (6,)`` is inside the yield surface, Pa.
 
-    The trigonometric eigenvalues of a symmetric 3×3 matrix (no LAPACK call) lose up to
-    ~1e-8 of the stress scale near repeated roots, so only a margin of 1e-6 of it decides here;
-    closer points go through ``eigh`` and :func:`principal_return`, as the numpy reference.
+    Any stress ``σ`` with ``‖σ − t‖₂ < δ`` (spectral norm, so also any ``‖σ − t‖_F < δ``) has
+    ``f/(k + 1) = R + C sin φ − c cos φ < −10⁻⁶ s`` and ``σ1 < T − 10⁻⁶ s`` (``R``, ``C`` the
+    radius and centre of the largest Mohr circle, ``s`` the stress scale): the principal
+    stresses move by at most ``‖σ − t‖₂`` (Weyl), so ``f/(k + 1)`` by at most that too. A
+    result ``<= 0`` says nothing (the point may or may not yield).
+
+    Invariant bounds come first (one square root: the radius is at most ``√J2``, the centre at
+    most ``p + √(J2/3)/2`` and ``σ1`` at most ``p + 2√(J2/3)``); ``tight`` or a bound ``<= 0``
+    takes the trigonometric eigenvalues, which lose up to ~1e-8 of the stress scale near
+    repeated roots (well inside the ``10⁻⁶ s`` kept back).
     """
     k, sc, tc = c[2], c[3], c[5]
     if math.isinf(sc) and math.isinf(tc):
-        return True
+        return math.inf
     p = (t[0] + t[1] + t[2]) / 3.0
     sx, sy, sz = t[0] - p, t[1] - p, t[2] - p
     j2 = 0.5 * (sx * sx + sy * sy + sz * sz) + t[3] * t[3] + t[4] * t[4] + t[5] * t[5]
     scale = max(abs(t[0]), abs(t[1]), abs(t[2]), abs(t[3]), abs(t[4]), abs(t[5]), 1.0)
     if math.isfinite(sc):
         scale = max(scale, sc)
-    margin = 1e-6 * scale * (k + 1.0)
-    # invariant bounds first (one square root): the Mohr circle's radius is at most √J2 and
-    # its centre at most p + √(J2/3)/2 above the mean stress; σ1 <= p + 2√(J2/3)
+    keep = 1e-6 * scale
     sq = math.sqrt(j2)
     sin_phi = (k - 1.0) / (k + 1.0)
     c_cos = 0.5 * sc * (1.0 - sin_phi)  # c cos φ
-    shear_ok = sq * (1.0 + sin_phi / (2.0 * math.sqrt(3.0))) + p * sin_phi < c_cos - margin
-    tension_ok = not math.isfinite(tc) or p + 2.0 * sq / math.sqrt(3.0) < tc - margin
-    if shear_ok and tension_ok:
-        return True
+    shear = c_cos - (sq * (1.0 + sin_phi / (2.0 * math.sqrt(3.0))) + p * sin_phi)
+    tension = tc - (p + 2.0 * sq / math.sqrt(3.0))
+    bound = min(shear, tension) - keep
+    if bound > 0.0 and not tight:
+        return bound
     if j2 <= 1e-30 * scale * scale:
         s1 = s3 = p
     else:
@@ -60,9 +66,17 @@ def clearly_elastic(t: NDArray[np.float64], c: NDArray[np.float64]) -> bool:
         theta = math.acos(x) / 3.0
         s1 = p + r * math.cos(theta)
         s3 = p + r * math.cos(theta + 2.0 * math.pi / 3.0)
-    if k * s1 - s3 - sc > -margin:
-        return False
-    return not (math.isfinite(tc) and s1 - tc > -margin)
+    shear = c_cos - 0.5 * ((s1 - s3) + sin_phi * (s1 + s3))
+    return max(bound, min(shear, tc - s1) - keep)
+
+
+@numba.njit(**JIT)
+def clearly_elastic(t: NDArray[np.float64], c: NDArray[np.float64]) -> bool:
+    """Trial ``t (6,)`` is inside the surface by a margin (:func:`elastic_margin` ``> 0``).
+
+    Closer points go through ``eigh`` and :func:`principal_return`, as the numpy reference.
+    """
+    return elastic_margin(t, c, False) > 0.0
 
 
 @numba.njit(**JIT)
@@ -123,29 +137,40 @@ def return_trial(
     trial = vec[5]
     for i in range(6):
         trial[i] = s1[i]
-    T = mat[3]
-    V = mat[4]
-    T[0, 0], T[1, 1], T[2, 2] = trial[0], trial[1], trial[2]
-    T[1, 2] = T[2, 1] = trial[3]
-    T[0, 2] = T[2, 0] = trial[4]
-    T[0, 1] = T[1, 0] = trial[5]
     sb = vec[6]
-    eigh3(T, sb, V)
     ret = vec[7]
-    if not principal_return_ws(sb, c, ret, vec, mat, solve, idx):
+    P = vec[10:13]
+    if spectral_projections(trial, sb, P):
+        # distinct principal stresses: σ = σ_trial + Σ_q (σ_q,returned − σ_q) P_q
+        if not principal_return_ws(sb, c, ret, vec, mat, solve, idx):
+            for i in range(6):
+                ep[i] = 0.0
+            return 0.0, 0.0, False
         for i in range(6):
-            s1[i] = trial[i]
-            ep[i] = 0.0
-        return 0.0, 0.0, False
-    # back to x, y, z with the trial's principal directions (column q is σ_q's)
-    for i in range(3):
-        for j in range(i, 3):
-            v = 0.0
-            for q in range(3):
-                v += V[i, q] * ret[q] * V[j, q]
-            T[i, j] = v
-    s1[0], s1[1], s1[2] = T[0, 0], T[1, 1], T[2, 2]
-    s1[3], s1[4], s1[5] = T[1, 2], T[0, 2], T[0, 1]
+            s1[i] = trial[i] + (ret[0] - sb[0]) * P[0, i] + (ret[1] - sb[1]) * P[1, i]
+            s1[i] += (ret[2] - sb[2]) * P[2, i]
+    else:
+        T = mat[3]
+        V = mat[4]
+        T[0, 0], T[1, 1], T[2, 2] = trial[0], trial[1], trial[2]
+        T[1, 2] = T[2, 1] = trial[3]
+        T[0, 2] = T[2, 0] = trial[4]
+        T[0, 1] = T[1, 0] = trial[5]
+        eigh3(T, sb, V)
+        if not principal_return_ws(sb, c, ret, vec, mat, solve, idx):
+            for i in range(6):
+                s1[i] = trial[i]
+                ep[i] = 0.0
+            return 0.0, 0.0, False
+        # back to x, y, z with the trial's principal directions (column q is σ_q's)
+        for i in range(3):
+            for j in range(i, 3):
+                v = 0.0
+                for q in range(3):
+                    v += V[i, q] * ret[q] * V[j, q]
+                T[i, j] = v
+        s1[0], s1[1], s1[2] = T[0, 0], T[1, 1], T[2, 2]
+        s1[3], s1[4], s1[5] = T[1, 2], T[0, 2], T[0, 1]
     ds = vec[8]
     for i in range(6):
         ds[i] = trial[i] - s1[i]

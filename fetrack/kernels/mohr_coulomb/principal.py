@@ -94,9 +94,9 @@ def scratch() -> tuple[
     """Work arrays of one thread for :func:`stress_update_ws` (allocated once per cell block,
     not per Gauss point: a yielding point's small heap allocations cost more than its return).
 
-    Returns ``(vec (10, 6), mat (5, 6, 3), solve (3, 4), idx (3,))``.
+    Returns ``(vec (13, 6), mat (5, 6, 3), solve (3, 4), idx (3,))``.
     """
-    return np.empty((10, 6)), np.empty((5, 6, 3)), np.empty((3, 4)), np.empty(3, dtype=np.int64)
+    return np.empty((13, 6)), np.empty((5, 6, 3)), np.empty((3, 4)), np.empty(3, dtype=np.int64)
 
 
 @numba.njit(**JIT)
