@@ -11,7 +11,9 @@ correction, :attr:`TrackSoilIntegrator.timing`) and of the whole step, with thei
 linear run's. CPU time (``time.process_time``) because the machine is shared.
 
 Usage: ``python benchmarks/bench_mohr_coulomb.py [--quick] [--length 24] [--steps 200]
-[--json benchmarks/results/bench_mohr_coulomb.json]``
+[--threads N] [--json benchmarks/results/bench_mohr_coulomb.json]`` (``--threads``: numba's
+thread count; one thread compares CPU times best on a loaded machine, where the threads of a
+parallel region wait for each other).
 """
 
 from __future__ import annotations
@@ -86,8 +88,11 @@ def measure(length: float, steps: int, warmup: int) -> dict[str, dict[str, float
         sub0 = integ.timing["substructure"]
         clock = time.process_time()
         wall = time.perf_counter()
+        forces = None if system.plastic is None else system.plastic.plastic.operator.plastic
+        updated = 0
         for _ in range(steps):
             state = integ.step(state)
+            updated += getattr(forces, "last_updated_cells", 0)
         cpu = time.process_time() - clock
         row = {
             "step_cpu_ms": 1e3 * cpu / steps,
@@ -96,8 +101,10 @@ def measure(length: float, steps: int, warmup: int) -> dict[str, dict[str, float
             "n_solid_dofs": float(integ.n_soil),
             "rail_uz_min_mm": 1e3 * float(np.min(state.track.displacement)),
         }
-        if system.plastic is not None:
+        if forces is not None:
             row.update({k: float(v) for k, v in system.plastic.info().items()})
+            row["updated_cells_per_step"] = updated / steps
+            row["plastic_cells"] = float(forces.n_cells)
         system.close()
         out[name] = row
     base = out["linear"]
@@ -112,8 +119,13 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="a 6 m model, 20 steps (smoke test)")
     ap.add_argument("--length", type=float, default=24.0, help="track length, m")
     ap.add_argument("--steps", type=int, default=200, help="timed steps per variant")
+    ap.add_argument("--threads", type=int, default=None, help="numba threads (default: all)")
     ap.add_argument("--json", type=Path, default=None, help="write the results here")
     args = ap.parse_args()
+    if args.threads is not None:
+        import numba
+
+        numba.set_num_threads(args.threads)
     length, steps, warmup = (6.0, 20, 5) if args.quick else (args.length, args.steps, 20)
     results = measure(length, steps, warmup)
     for name, row in results.items():
@@ -132,6 +144,7 @@ def main() -> None:
             "host": platform.node(),
             "cpus": os.cpu_count(),
             "load": os.getloadavg()[0],
+            "numba_threads": args.threads,
             "length_m": length,
             "steps": steps,
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,

@@ -134,6 +134,26 @@ def principal_return_ws(
     f0 = k * sb[0] - sb[2] - sc
     if f0 <= tol and (not finite_t or sb[0] - t <= tol):
         return False
+    if f0 > tol:
+        # the main face alone first, the common return (the generic loop's first candidate,
+        # with the same arithmetic): Δλ = f/(a·D b), σ = σB − Δλ D b
+        trb = (m + 0.0) + (-1.0)
+        d0 = lam * trb + 2.0 * mu * m
+        d1 = lam * trb + 2.0 * mu * 0.0
+        d2 = lam * trb + 2.0 * mu * (-1.0)
+        a00 = k * d0 - d2
+        if a00 > 0.0:
+            x = f0 / a00
+            r0, r1, r2 = sb[0] - x * d0, sb[1] - x * d1, sb[2] - x * d2
+            if (
+                x >= -tol / mu
+                and r0 - r1 >= -tol
+                and r1 - r2 >= -tol
+                and k * r0 - r2 - sc <= tol
+                and (not with_cutoff or r0 - t <= tol)
+            ):
+                out[0], out[1], out[2] = r0, r1, r2
+                return True
     n_planes = 6 if with_cutoff else 3
     a_all = mat[0]
     db_all = mat[1]
