@@ -31,7 +31,7 @@ def _b_matrices(G: NDArray[np.float64], w: NDArray[np.float64], bbar: bool) -> N
     """``(k, 8, 6, 24)`` strain–displacement matrices of ``k`` cells (Voigt, engineering
     shear, node-major DOFs) from their gradients ``G (k, 8, 8, 3)`` and weights ``w (k, 8)``."""
     k = G.shape[0]
-    B = np.zeros((k, 8, 6, 8, 3))
+    B: NDArray[np.float64] = np.zeros((k, 8, 6, 8, 3))
     gx, gy, gz = G[..., 0], G[..., 1], G[..., 2]
     B[:, :, 0, :, 0] = gx
     B[:, :, 1, :, 1] = gy
@@ -43,8 +43,8 @@ def _b_matrices(G: NDArray[np.float64], w: NDArray[np.float64], bbar: bool) -> N
         div = G.reshape(k, 8, 24)  # the divergence row b_g of each point
         mean = np.einsum("kg,kgj->kj", w, div) / w.sum(axis=1)[:, None]
         shift = (mean[:, None, :] - div) / 3.0
-        B = B.reshape(k, 8, 6, 24)
-        B[:, :, :3, :] += shift[:, :, None, :]
+        flat = B.reshape(k, 8, 6, 24)
+        flat[:, :, :3, :] += shift[:, :, None, :]
     return B.reshape(k, 8, 6, 24)
 
 

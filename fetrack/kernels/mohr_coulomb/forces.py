@@ -30,6 +30,14 @@ from fetrack.kernels.mohr_coulomb.cell import (
 )
 
 
+#: Each cell's (stress (m, 8, 6) Pa, u_ref (m, 8, 3) m, f_e − K_e u_e at u_ref (m, 8, 3) N).
+CellState = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+
+
+def _copy_state(state: CellState) -> CellState:
+    return (state[0].copy(), state[1].copy(), state[2].copy())
+
+
 class PlasticHexForces:
     """Internal forces of 8-node hexahedra of elastic–perfectly-plastic Mohr–Coulomb material.
 
@@ -133,12 +141,12 @@ class PlasticHexForces:
             else np.ones(m)
         )
         # committed and trial (stress, u_ref, f_e − K_e u_e at u_ref) of each cell
-        self._committed = (
+        self._committed: CellState = (
             np.ascontiguousarray(s0[order]),
             np.zeros((m, 8, 3)),
             np.zeros((m, 8, 3)),
         )
-        self._trial = tuple(a.copy() for a in self._committed)
+        self._trial: CellState = _copy_state(self._committed)
         self._allow = np.full(m, -1.0)  # no cell skips before its first full update
         self._allow_trial = self._allow.copy()
         self._fresh = np.ones(m, dtype=bool)
@@ -389,7 +397,7 @@ class PlasticHexForces:
             res = np.zeros((m, 8, 3))
             allow = np.full(m, -1.0)
         self._committed = (stress, uref, res)
-        self._trial = tuple(a.copy() for a in self._committed)
+        self._trial = _copy_state(self._committed)
         self._allow = allow
         self._allow_trial = allow.copy()
         self._eq = np.array(state["eq"], dtype=np.float64)
