@@ -29,7 +29,6 @@ from fetrack.kernels.mohr_coulomb.cell import (
     hex_forces_serial,
 )
 
-
 #: Each cell's (stress (m, 8, 6) Pa, u_ref (m, 8, 3) m, f_e − K_e u_e at u_ref (m, 8, 3) N).
 CellState = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
 
