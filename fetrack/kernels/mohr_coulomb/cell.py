@@ -360,6 +360,10 @@ def current_stress(
             _elastic_stress(stress0[e, g], de[g], consts[e, 0], consts[e, 1], out[j, g])
 
 
+#: :func:`current_stress` without threads (a probe reads one cell per step).
+current_stress_serial = numba.njit(**JIT)(current_stress.py_func)
+
+
 def hex8_gauss_geometry(
     coords: ArrayLike, rtol: float = 1e-9
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:

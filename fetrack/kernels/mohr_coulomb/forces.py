@@ -24,6 +24,7 @@ from fetrack.kernels.mohr_coulomb.bounds import gauss_stiffness, stress_bound
 from fetrack.kernels.mohr_coulomb.cell import (
     commit_cells,
     current_stress,
+    current_stress_serial,
     hex8_gauss_geometry,
     hex_forces,
     hex_forces_serial,
@@ -199,7 +200,8 @@ class PlasticHexForces:
     def _current_stress(self, select: NDArray[np.int64]) -> NDArray[np.float64]:
         out = np.empty((select.size, 8, 6))
         stress0, uref0, _ = self._committed
-        current_stress(
+        kernel = current_stress if select.size > 64 else current_stress_serial
+        kernel(
             self._u,
             self._cells,
             self._grads,
