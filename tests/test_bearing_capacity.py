@@ -170,9 +170,11 @@ def test_strip_footing_collapse_pressure_against_prandtl(verification) -> None: 
     the settled collapse pressure is 7.0 % above Prandtl's. Not the 5 % of issue #17: the
     fully integrated (B-bar) hexahedra converge to Prandtl's value at about first order in the
     cell size (+12.2 % at B/10, +7.0 % at B/20, measured 2026-12-17), so 5 % needs cells of
-    about B/35, some 4× this test's time. The record must also have settled (the last two
-    samples within 0.1 %) and the pressure not fall below Prandtl's by more than 1 % (the
-    displacement-based solution approaches it from above)."""
+    about B/35, some 4× this test's time (a mesh graded towards the footing edge, B/40 there
+    growing by 1.1 to 0.2 m, 1.1k cells, gave +5.3 %, settled, in 315 s CPU at load ~17,
+    2026-12-18: closer, but neither within 5 % nor affordable). The record must also have
+    settled (the last two samples within 0.1 %) and the pressure not fall below Prandtl's by
+    more than 1 % (the displacement-based solution approaches it from above)."""
     c, phi = 10e3, 20.0
     q, history = strip_footing(
         0.05, phi=phi, cohesion=c, fine=(1.4, 0.9), push_periods=5.0, hold_periods=6.0
