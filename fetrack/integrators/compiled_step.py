@@ -81,6 +81,34 @@ def bandwidth_permutation(matrix: sp.spmatrix | sp.sparray) -> tuple[IntArray, i
     return perm, bw
 
 
+def newmark_coefficients(beta: float, gamma: float, dt: float) -> FloatArray:
+    """``(8,)`` the Newmark constants the compiled kernels take: ``1/(βΔt²)``, ``γ/(βΔt)``,
+    ``1/(βΔt)``, ``1/(2β) − 1``, ``γ/β − 1``, ``Δt (γ/β − 2)/2``, ``Δt (1 − γ)``, ``Δt γ``
+    (Δt in s)."""
+    return np.array(
+        [
+            1.0 / (beta * dt * dt),
+            gamma / (beta * dt),
+            1.0 / (beta * dt),
+            0.5 / beta - 1.0,
+            gamma / beta - 1.0,
+            0.5 * dt * (gamma / beta - 2.0),
+            dt * (1.0 - gamma),
+            dt * gamma,
+        ]
+    )
+
+
+def csr_arrays(a: Any) -> tuple[IntArray, IntArray, FloatArray]:
+    """``indptr``, ``indices``, ``data`` of ``a`` as CSR, contiguous int64 / float64."""
+    c = sp.csr_matrix(a)
+    return (
+        np.ascontiguousarray(c.indptr, dtype=np.int64),
+        np.ascontiguousarray(c.indices, dtype=np.int64),
+        np.ascontiguousarray(c.data, dtype=np.float64),
+    )
+
+
 class BandedFactor:
     """Cholesky factor of a sparse symmetric positive definite matrix in band storage.
 
@@ -171,26 +199,12 @@ class CompiledTrackStep:
         tr = integ.track
         n = tr.n
         self.n = n
-        p = tr.parameters
-        dt = tr.dt
-        b, g = p.beta, p.gamma
-        self.coef = np.array(
-            [
-                1.0 / (b * dt * dt),
-                g / (b * dt),
-                1.0 / (b * dt),
-                0.5 / b - 1.0,
-                g / b - 1.0,
-                0.5 * dt * (g / b - 2.0),
-                dt * (1.0 - g),
-                dt * g,
-            ]
-        )
+        self.coef = newmark_coefficients(tr.parameters.beta, tr.parameters.gamma, tr.dt)
         self.c1 = float(self.coef[1])
-        self._m = self._csr(tr.mass)
+        self._m = csr_arrays(tr.mass)
         damping = tr.damping
         empty = (np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
-        self._c = empty if damping is None else self._csr(damping)
+        self._c = empty if damping is None else csr_arrays(damping)
         self._k_eff = sp.csr_matrix(tr.effective_matrix)
         self.perm, self.bandwidth = bandwidth_permutation(self._k_eff)
         self._eff_factor = BandedFactor(self._k_eff, self.perm)
@@ -224,15 +238,6 @@ class CompiledTrackStep:
         self._chunk = None
         self._chunk_next = 0
         self._reset_columns()
-
-    @staticmethod
-    def _csr(a: Any) -> tuple[IntArray, IntArray, FloatArray]:
-        c = sp.csr_matrix(a)
-        return (
-            np.ascontiguousarray(c.indptr, dtype=np.int64),
-            np.ascontiguousarray(c.indices, dtype=np.int64),
-            np.ascontiguousarray(c.data, dtype=np.float64),
-        )
 
     # ------------------------------------------------------------------ caches
     def _reset_columns(self) -> None:

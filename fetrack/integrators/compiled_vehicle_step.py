@@ -27,7 +27,13 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from fetrack.errors import SolverError
-from fetrack.integrators.compiled_step import WHEEL_CHUNK, BandedFactor, bandwidth_permutation
+from fetrack.integrators.compiled_step import (
+    WHEEL_CHUNK,
+    BandedFactor,
+    bandwidth_permutation,
+    csr_arrays,
+    newmark_coefficients,
+)
 from fetrack.integrators.newmark import NewmarkState
 
 __all__ = ["CompiledVehicleTrackStep"]
@@ -78,25 +84,11 @@ class CompiledVehicleTrackStep:
         tr = integ.track
         n = tr.n
         self.n = n
-        p = tr.parameters
-        dt = tr.dt
-        b, g = p.beta, p.gamma
-        self.coef = np.array(
-            [
-                1.0 / (b * dt * dt),
-                g / (b * dt),
-                1.0 / (b * dt),
-                0.5 / b - 1.0,
-                g / b - 1.0,
-                0.5 * dt * (g / b - 2.0),
-                dt * (1.0 - g),
-                dt * g,
-            ]
-        )
-        self._m = _csr(tr.mass)
+        self.coef = newmark_coefficients(tr.parameters.beta, tr.parameters.gamma, tr.dt)
+        self._m = csr_arrays(tr.mass)
         damping = tr.damping
         empty = (np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
-        self._c = empty if damping is None else _csr(damping)
+        self._c = empty if damping is None else csr_arrays(damping)
         k_eff = sp.csr_matrix(tr.effective_matrix)
         if perm is None or bandwidth is None:
             perm, bandwidth = bandwidth_permutation(k_eff)
@@ -253,12 +245,3 @@ class CompiledVehicleTrackStep:
         vstate = integ.zhai.correct(state.vehicle, q1, qd1, integ.vehicle_force(force))
         new: CoupledState = self._state_type(t1, tstate, vstate, force, delta, int(counts[0]))
         return new
-
-
-def _csr(a: Any) -> tuple[IntArray, IntArray, FloatArray]:
-    c = sp.csr_matrix(a)
-    return (
-        np.ascontiguousarray(c.indptr, dtype=np.int64),
-        np.ascontiguousarray(c.indices, dtype=np.int64),
-        np.ascontiguousarray(c.data, dtype=np.float64),
-    )
