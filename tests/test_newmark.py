@@ -343,6 +343,12 @@ def test_step_equals_building_blocks() -> None:
     np.testing.assert_allclose(
         m @ a.acceleration + c @ a.velocity + k @ a.displacement, f1, atol=1e-10
     )
+    # the velocity is affine in the new displacement: v1 = offset + γ Δt / (β Δt²) u1
+    p = integ.parameters
+    slope = p.gamma / (p.beta * integ.dt)
+    np.testing.assert_allclose(
+        integ.velocity_offset(state) + slope * a.displacement, a.velocity, rtol=1e-12, atol=1e-12
+    )
 
 
 def test_interface_force_iteration_matches_monolithic(verification: VerificationRecorder) -> None:

@@ -460,6 +460,17 @@ class Newmark:
         """
         return self._factorization.solve(rhs)
 
+    def velocity_offset(self, state: NewmarkState) -> FloatArray:
+        """The part of ``v_{n+1}`` that does not depend on ``u_{n+1}``, m/s, shape ``(n,)``.
+
+        From :meth:`finish`, ``v_{n+1} = v_n + Δt (1 − γ) a_n + γ Δt a_{n+1}`` with
+        ``a_{n+1} = c0 (u_{n+1} − u_n) − c2 v_n − c3 a_n``, so
+        ``v_{n+1} = offset + γ Δt c0 u_{n+1}``: contact laws with a damping term need the rate
+        of the contact measures as an affine function of the still unknown displacement.
+        """
+        u, v, a = state.displacement, state.velocity, state.acceleration
+        return v + self._c6 * a + self._c7 * (-self._c0 * u - self._c2 * v - self._c3 * a)
+
     def finish(
         self, state: NewmarkState, u_next: ArrayLike, t_next: float | None = None
     ) -> NewmarkState:

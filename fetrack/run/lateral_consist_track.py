@@ -502,15 +502,7 @@ class LateralConsistTrack:
         rhs = self.track.effective_rhs(state.track, self.track_force(t1))
         u0 = self._solve(rhs)
         compliance = self._compliance(dofs, coef)
-        tr = state.track
-        p = self.track.parameters
-        dt = self.dt
-        c0, c2, c3 = 1.0 / (p.beta * dt * dt), 1.0 / (p.beta * dt), 0.5 / p.beta - 1.0
-        v_const = (
-            tr.velocity
-            + dt * (1.0 - p.gamma) * tr.acceleration
-            + p.gamma * dt * (-c0 * tr.displacement - c2 * tr.velocity - c3 * tr.acceleration)
-        )
+        v_const = self.track.velocity_offset(state.track)
         meas0 = self._measures(dofs, coef, u0)
         rate0 = self._measures(dofs, coef, v_const) + self._rate * meas0
         rr, f, its = self.solve_contact(

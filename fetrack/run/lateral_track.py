@@ -365,16 +365,7 @@ class LateralCarTrack:
         rhs = self.track.effective_rhs(state.track, self.track_force(t1))
         u0 = self.track.solve_effective(rhs)
         compliance = self.columns.compliance(dofs, coef, active)
-        tr = state.track
-        p = self.track.parameters
-        dt = self.dt
-        # v_{n+1} = ṁ-affine in u_{n+1}: v + Δt(1−γ) a + γΔt (c0 (u1 − u) − c2 v − c3 a)
-        c0, c2, c3 = 1.0 / (p.beta * dt * dt), 1.0 / (p.beta * dt), 0.5 / p.beta - 1.0
-        v_const = (
-            tr.velocity
-            + dt * (1.0 - p.gamma) * tr.acceleration
-            + p.gamma * dt * (-c0 * tr.displacement - c2 * tr.velocity - c3 * tr.acceleration)
-        )
+        v_const = self.track.velocity_offset(state.track)
         meas0 = self._measures(dofs, coef, u0)
         rate0 = self._measures(dofs, coef, v_const) + self._rate * meas0
         rr, f, its = self._solve_contact(
