@@ -109,6 +109,34 @@ def csr_arrays(a: Any) -> tuple[IntArray, IntArray, FloatArray]:
     )
 
 
+WheelChunk = tuple[FloatArray, IntArray, FloatArray, NDArray[np.bool_], FloatArray]
+"""Times ``(c,)`` and, per time, the contact rows' DOFs, coefficients, active flags and the
+wheels' irregularity (:func:`wheel_rows_chunk`)."""
+
+
+def wheel_rows_chunk(
+    t1: float,
+    dt: float,
+    wheel_x: Callable[[float], FloatArray],
+    contact_rows: Callable[[FloatArray], tuple[Any, Any, Any]],
+    irregularity: Callable[[FloatArray], Any],
+) -> WheelChunk:
+    """The contact rows of the next ``WHEEL_CHUNK`` steps from ``t1`` (s, step ``dt``), built in
+    one vectorised call instead of one per step."""
+    times = [t1]
+    for _ in range(WHEEL_CHUNK - 1):
+        times.append(times[-1] + dt)
+    x = np.stack([wheel_x(t) for t in times])
+    dofs, coef, active = contact_rows(x)
+    return (
+        np.array(times),
+        np.ascontiguousarray(dofs, dtype=np.int64),
+        np.ascontiguousarray(coef, dtype=np.float64),
+        np.ascontiguousarray(active, dtype=np.bool_),
+        np.asarray(irregularity(x), dtype=np.float64),
+    )
+
+
 class BandedFactor:
     """Cholesky factor of a sparse symmetric positive definite matrix in band storage.
 
@@ -350,17 +378,8 @@ class CompiledTrackStep:
         if chunk is None or k >= chunk[0].size or chunk[0][k] != t1:
             vehicle = self.integ.vehicle
             assert vehicle is not None
-            times = [t1]
-            for _ in range(WHEEL_CHUNK - 1):
-                times.append(times[-1] + self.integ.dt)
-            x = np.stack([vehicle.wheel_x(t) for t in times])
-            dofs, coef, active = vehicle.contact_rows(x)
-            chunk = (
-                np.array(times),
-                np.ascontiguousarray(dofs, dtype=np.int64),
-                np.ascontiguousarray(coef, dtype=np.float64),
-                np.ascontiguousarray(active, dtype=np.bool_),
-                np.asarray(vehicle.irregularity(x), dtype=np.float64),
+            chunk = wheel_rows_chunk(
+                t1, self.integ.dt, vehicle.wheel_x, vehicle.contact_rows, vehicle.irregularity
             )
             self._chunk = chunk
             k = 0

@@ -28,11 +28,11 @@ from numpy.typing import NDArray
 
 from fetrack.errors import SolverError
 from fetrack.integrators.compiled_step import (
-    WHEEL_CHUNK,
     BandedFactor,
     bandwidth_permutation,
     csr_arrays,
     newmark_coefficients,
+    wheel_rows_chunk,
 )
 from fetrack.integrators.newmark import NewmarkState
 
@@ -164,17 +164,8 @@ class CompiledVehicleTrackStep:
         k = self._chunk_next
         if chunk is None or k >= chunk[0].size or chunk[0][k] != t1:
             integ = self.integ
-            times = [t1]
-            for _ in range(WHEEL_CHUNK - 1):
-                times.append(times[-1] + integ.dt)
-            x = np.stack([integ.wheel_x(t) for t in times])
-            dofs, coef, active = integ.contact_rows(x)
-            chunk = (
-                np.array(times),
-                np.ascontiguousarray(dofs, dtype=np.int64),
-                np.ascontiguousarray(coef, dtype=np.float64),
-                np.ascontiguousarray(active, dtype=np.bool_),
-                np.asarray(integ.irregularity(x), dtype=np.float64),
+            chunk = wheel_rows_chunk(
+                t1, integ.dt, integ.wheel_x, integ.contact_rows, integ.irregularity
             )
             self._chunk = chunk
             k = 0
