@@ -52,12 +52,18 @@ from fetrack.integrators.newmark import Newmark
 from fetrack.integrators.zhai import CsrOperator, Zhai
 from fetrack.kernels.wheel_rail import contact_jacobian, contact_loads
 from fetrack.model.model import Model
-from fetrack.run.lateral_track import RAIL_HEAD_HEIGHT, LateralState, rail_dofs, rail_rows
+from fetrack.run.lateral_track import (
+    RAIL_HEAD_HEIGHT,
+    LateralState,
+    rail_dofs,
+    rail_head_forces,
+    rail_rows,
+)
 from fetrack.run.rail_window import RailWindowColumns
 from fetrack.vehicle.lateral_car import N_DOF, WHEELSETS
 from fetrack.vehicle.lateral_consist import LateralConsist
 from fetrack.vehicle.lateral_dynamics import FREE_DOFS, WHEELSET_DOFS, RigidTrackCar
-from fetrack.vehicle.wheel_rail import WheelRailForces, wheel_rail_forces
+from fetrack.vehicle.wheel_rail import WheelRailForces
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -255,20 +261,9 @@ class LateralConsistTrack:
     def _law_numpy(
         self, ws: FloatArray, wv: FloatArray, meas: FloatArray, rate: FloatArray
     ) -> tuple[WheelRailForces, FloatArray]:
-        e, r = self.e, self.runs[0]
-        eta = r.table.lookup(ws[:, 0])[2]
-        dy = ws[:, 0:1] + eta - SIDES * self.half_centres
-        head = np.stack(
-            [meas[..., 0] - e * meas[..., 2], meas[..., 1] + dy * meas[..., 2]], axis=-1
+        return rail_head_forces(
+            self.runs[0], self._kappa, self.e, self.half_centres, ws, wv, meas, rate
         )
-        head_v = np.stack(
-            [rate[..., 0] - e * rate[..., 2], rate[..., 1] + dy * rate[..., 2]], axis=-1
-        )
-        f = wheel_rail_forces(
-            r.table, ws, wv, r.speed, self._kappa, r.friction, rail=head, rail_rate=head_v
-        )
-        load = np.stack([-f.lateral, -f.vertical, -dy * f.vertical + e * f.lateral], axis=-1)
-        return f, load
 
     def contact(
         self,

@@ -124,6 +124,33 @@ def rail_dofs(model: Model) -> IntArray:
     return np.unique(np.concatenate(out))
 
 
+def rail_head_forces(
+    run: RigidTrackCar,
+    curvature: float | FloatArray,
+    e: float,
+    half_centres: float,
+    ws: FloatArray,
+    wv: FloatArray,
+    meas: FloatArray,
+    rate: FloatArray,
+) -> tuple[WheelRailForces, FloatArray]:
+    """Wheel forces and the loads ``(w, 2, 3)`` on the rails' measures (lateral, vertical,
+    roll at the rail's axis) for wheelset states ``ws``, ``wv`` ``(w, ·)`` and the measures and
+    rates ``(w, 2, 3)``: the rail head sits ``e`` (m) above the axis, the contact ``dy`` (m)
+    off the rail's centre line (lagged: the rigid table's offset); ``run`` holds the contact
+    table, speed and friction, ``curvature`` (1/m) per wheelset or one value."""
+    sides = np.array([1.0, -1.0])
+    eta = run.table.lookup(ws[:, 0])[2]
+    dy = ws[:, 0:1] + eta - sides * half_centres
+    head = np.stack([meas[..., 0] - e * meas[..., 2], meas[..., 1] + dy * meas[..., 2]], axis=-1)
+    head_v = np.stack([rate[..., 0] - e * rate[..., 2], rate[..., 1] + dy * rate[..., 2]], axis=-1)
+    f = wheel_rail_forces(
+        run.table, ws, wv, run.speed, curvature, run.friction, rail=head, rail_rate=head_v
+    )
+    load = np.stack([-f.lateral, -f.vertical, -dy * f.vertical + e * f.lateral], axis=-1)
+    return f, load
+
+
 @dataclass(frozen=True)
 class LateralState:
     """State of the coupled car and track at ``time``.
@@ -218,24 +245,9 @@ class LateralCarTrack:
     ) -> tuple[WheelRailForces, FloatArray]:
         """Wheel forces on the car and the loads ``(4, 2, 3)`` on the rail measures, for the
         car's ``(q, q̇)`` (35,) and the rails' measures and rates (each ``(4, 2, 3)``)."""
-        e = self.e
-        ws, wv = q[WHEELSET_DOFS], qd[WHEELSET_DOFS]
-        sides = np.array([1.0, -1.0])
-        # the contact's offset from its rail's centre line (lagged: the rigid table's)
-        eta = self.run.table.lookup(ws[:, 0])[2]
-        dy = ws[:, 0:1] + eta - sides * self.half_centres
-        head = np.stack(
-            [meas[..., 0] - e * meas[..., 2], meas[..., 1] + dy * meas[..., 2]], axis=-1
-        )
-        head_v = np.stack(
-            [rate[..., 0] - e * rate[..., 2], rate[..., 1] + dy * rate[..., 2]], axis=-1
-        )
         r = self.run
-        f = wheel_rail_forces(
-            r.table, ws, wv, r.speed, r.curvature, r.friction, rail=head, rail_rate=head_v
-        )
-        load = np.stack([-f.lateral, -f.vertical, -dy * f.vertical + e * f.lateral], axis=-1)
-        return f, load
+        ws, wv = q[WHEELSET_DOFS], qd[WHEELSET_DOFS]
+        return rail_head_forces(r, r.curvature, self.e, self.half_centres, ws, wv, meas, rate)
 
     def _solve_contact(
         self,
